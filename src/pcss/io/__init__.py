@@ -1,0 +1,122 @@
+"""One entry point for every point cloud format: ``read``, ``write`` and ``iter_chunks``.
+
+``read(path, format=None, **spec)`` returns a canonical ``pyarrow.Table`` (see
+``pcss.io.canonical``) whatever the file format; the format is inferred from the extension
+unless given. ``spec`` carries format options (a PLY field map, a text column spec, a KITTI
+learning map...) plus two generic ones applied here for every format:
+
+- ``offset``: three numbers subtracted from x, y, z (in float64) and recorded in the metadata;
+- ``unit``: the coordinate unit recorded in the metadata (readers do not rescale; converters do).
+
+Each format lives in its own module with ``read_<fmt>(path, **spec)`` and optionally
+``write_<fmt>(table, path, **opts)`` and ``iter_<fmt>(path, chunk_points, **spec)``; modules
+are imported lazily so a missing optional dependency only affects its own format.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
+
+import numpy as np
+import pyarrow as pa
+
+from pcss.errors import CloudFormatError
+from pcss.io.canonical import concat, make_table, metadata, update_metadata, validate, with_metadata
+
+__all__ = ["read", "write", "iter_chunks", "infer_format", "FORMATS",
+           "make_table", "metadata", "update_metadata", "with_metadata", "validate", "concat"]
+
+# format name -> (module, file suffixes). Suffix matching is on the lower-cased full name.
+FORMATS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "parquet": ("pcss.io.parquet", (".parquet",)),
+    "las": ("pcss.io.las", (".las", ".laz")),
+    "ply": ("pcss.io.ply", (".ply",)),
+    "kitti": ("pcss.io.kitti", (".bin",)),
+    "oakland": ("pcss.io.ascii", (".xyz_label_conf",)),
+    "vaihingen": ("pcss.io.ascii", (".pts", ".pts.gz")),
+    "text": ("pcss.io.ascii", (".txt", ".csv", ".xyz", ".asc", ".txt.gz", ".csv.gz")),
+}
+
+
+def infer_format(path: str | Path) -> str:
+    name = Path(path).name.lower()
+    # Longest suffix first, so ".pts.gz" wins over ".gz"-less guesses.
+    candidates = sorted(((s, f) for f, (_, sufs) in FORMATS.items() for s in sufs), key=lambda p: -len(p[0]))
+    for suffix, fmt in candidates:
+        if name.endswith(suffix):
+            return fmt
+    raise CloudFormatError(path, f"cannot tell the format from the file name; pass format= one of {sorted(FORMATS)}")
+
+
+def _function(fmt: str, prefix: str, path: Any) -> Callable | None:
+    if fmt not in FORMATS:
+        raise CloudFormatError(path, f"unknown format {fmt!r}; known: {sorted(FORMATS)}")
+    module = importlib.import_module(FORMATS[fmt][0])
+    return getattr(module, f"{prefix}_{fmt}", None)
+
+
+def read(path: str | Path, format: str | None = None, *, offset: Sequence[float] | None = None,
+         unit: str | None = None, **spec: Any) -> pa.Table:
+    """Read any supported point cloud file into a canonical table (see module docstring)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CloudFormatError(path, "file does not exist")
+    fmt = format or infer_format(path)
+    reader = _function(fmt, "read", path)
+    table = reader(path, **spec)
+    return _finish(table, path, offset, unit)
+
+
+def iter_chunks(path: str | Path, format: str | None = None, chunk_points: int = 1_000_000, *,
+                offset: Sequence[float] | None = None, unit: str | None = None,
+                **spec: Any) -> Iterator[pa.Table]:
+    """Yield the cloud as canonical tables of at most `chunk_points` rows, in file order.
+
+    Formats with a streaming reader (LAS/LAZ) never hold the whole file; the others are read
+    whole and sliced (their files are small enough: text and PLY tiles, single scans).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CloudFormatError(path, "file does not exist")
+    fmt = format or infer_format(path)
+    streamer = _function(fmt, "iter", path)
+    if streamer is not None:
+        for chunk in streamer(path, chunk_points, **spec):
+            yield _finish(chunk, path, offset, unit)
+        return
+    table = read(path, fmt, offset=offset, unit=unit, **spec)
+    for start in range(0, max(table.num_rows, 1), chunk_points):
+        yield with_metadata(table.slice(start, chunk_points), metadata(table))
+
+
+def write(table: pa.Table, path: str | Path, format: str | None = None, **opts: Any) -> None:
+    """Write a canonical table atomically in the format named or implied by `path`."""
+    fmt = format or infer_format(path)
+    writer = _function(fmt, "write", path)
+    if writer is None:
+        raise CloudFormatError(path, f"format {fmt!r} can be read but not written")
+    validate(table, path)
+    writer(table, Path(path), **opts)
+
+
+def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: str | None) -> pa.Table:
+    meta = metadata(table)
+    if meta.get("source") is None:
+        meta["source"] = str(path)
+    if unit is not None:
+        meta["unit"] = unit
+    if offset is not None:
+        offset = [float(v) for v in offset]
+        if len(offset) != 3:
+            raise CloudFormatError(path, f"offset must have three values, got {offset}")
+        for axis, value in zip("xyz", offset):
+            if value:
+                i = table.column_names.index(axis)
+                shifted = table.column(axis).to_numpy() - value
+                table = table.set_column(i, axis, pa.array(shifted, type=pa.float64()))
+        previous = meta.get("offset") or [0.0, 0.0, 0.0]
+        meta["offset"] = [p + o for p, o in zip(previous, offset)]
+    table = with_metadata(table, meta)
+    return validate(table, path)
