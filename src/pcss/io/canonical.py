@@ -124,7 +124,8 @@ def validate(table: pa.Table, source: Any = None) -> pa.Table:
         expected = COLUMN_TYPES.get(name)
         if expected is not None and actual != expected:
             raise CloudFormatError(source, f"column {name!r} has dtype {actual}, expected {expected}")
-        if expected is None and not (pa.types.is_integer(actual) or pa.types.is_floating(actual)):
+        if expected is None and not (pa.types.is_integer(actual) or pa.types.is_floating(actual)
+                                     or pa.types.is_boolean(actual)):
             raise CloudFormatError(source, f"column {name!r} has non-numeric dtype {actual}")
         if table.column(name).null_count:
             raise CloudFormatError(source, f"column {name!r} has null values")

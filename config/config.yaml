@@ -1,0 +1,18 @@
+# The embedded demo: runs end to end on synthetic scenes and the real samples in ../shared/data
+# (PCSS_SHARED_DATA), with no download and no network.
+seed: 42
+datasets_root: resources/datasets
+
+synthetic:
+  als: {}      # defaults of pcss.datasets.synthetic.AlsConfig (about 20 points/m²)
+  mls: {}      # defaults of MlsConfig (about 1000 points/m² near the track)
+  frames: {}   # defaults of FramesConfig (64 beams, +3°..-25°, 2048 azimuth steps)
+
+datasets:
+  synthetic_als: {}
+  synthetic_mls: {}
+  synthetic_frames: {}
+  autzen: {}
+  oakland_sample: {}
+  rellis3d_sample: {}
+  semantickitti_sample: {}

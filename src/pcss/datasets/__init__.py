@@ -1,0 +1,1 @@
+"""Datasets: registry, download, synthetic clouds and tiling."""

@@ -1,0 +1,149 @@
+"""Raw files → canonical tiles: region of the split, offset, metres, class map, then tiling.
+
+The only place where a dataset's registry entry is applied to its points, so every later stage
+sees metres, the experiment's `class` column and the dataset's own `label` side by side.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+import pyarrow as pa
+
+from pcss import io
+from pcss.datasets.registry import ClassMap, Dataset, SplitPart
+from pcss.errors import CloudFormatError
+from pcss.io.atomic import atomic_path
+
+log = logging.getLogger(__name__)
+
+
+def convert_chunk(chunk: pa.Table, ds: Dataset, class_map: ClassMap, region: dict | None = None,
+                  source: Path | None = None) -> pa.Table:
+    """Apply one dataset's registry entry to a chunk read in native units."""
+    if region:
+        chunk = chunk.filter(pa.array(region_mask(chunk, region)))
+    columns = {name: chunk.column(name).to_numpy() for name in chunk.column_names}
+    for axis, offset in zip("xyz", ds.offset):
+        columns[axis] = (columns[axis] - offset) * ds.to_metres
+    if "label" in columns:
+        columns["class"] = apply_class_map(columns["label"], class_map)
+    meta = {
+        **io.metadata(chunk),
+        "dataset": ds.name,
+        "unit": "m",
+        "native_unit": ds.unit,
+        "to_metres": ds.to_metres,
+        # offset in metres: absolute coordinate (in metres) = x + offset
+        "offset": [o * ds.to_metres for o in ds.offset],
+        "crs": ds.crs,
+        "class_map": class_map.name,
+        "class_names": list(class_map.names),
+        "ignore_class": class_map.ignore,
+        "native_classes": {str(k): v for k, v in ds.classes.items()},
+    }
+    if source is not None:
+        meta["source"] = str(source)
+    return io.make_table(columns, meta, source=source)
+
+
+def region_mask(chunk: pa.Table, region: dict) -> np.ndarray:
+    """Points inside a half-open box {xmin, xmax, ymin, ymax} (any bound may be absent)."""
+    x, y = chunk.column("x").to_numpy(), chunk.column("y").to_numpy()
+    mask = np.ones(len(x), dtype=bool)
+    for key, values, op in (("xmin", x, np.greater_equal), ("xmax", x, np.less),
+                            ("ymin", y, np.greater_equal), ("ymax", y, np.less)):
+        if key in region:
+            mask &= op(values, region[key])
+    return mask
+
+
+def apply_class_map(labels: np.ndarray, class_map: ClassMap) -> np.ndarray:
+    """Native ids → experiment classes; ids the map does not list get the ignore id."""
+    table, low = class_map.lookup()
+    labels = np.asarray(labels, dtype=np.int64)
+    inside = (labels >= low) & (labels < low + len(table))
+    out = np.full(labels.shape, class_map.ignore, dtype=np.int32)
+    out[inside] = table[labels[inside] - low]
+    return out
+
+
+def iter_split(ds: Dataset, split: str, class_map: ClassMap, chunk_points: int = 1_000_000
+               ) -> Iterator[tuple[Path, pa.Table]]:
+    """Yield (raw file, converted chunk) for every file and region of one split, in order."""
+    for part in ds.parts(split):
+        for path in ds.part_files(part):
+            for chunk in io.iter_chunks(path, ds.format, chunk_points, **ds.read):
+                converted = convert_chunk(chunk, ds, class_map, part.region, path)
+                if converted.num_rows:
+                    yield path, converted
+
+
+def convert_split(ds: Dataset, split: str, out_dir: str | Path, class_map: str | None = None,
+                  chunk_points: int = 1_000_000, progress: Callable[[int], None] | None = None) -> dict:
+    """Convert one split of a dataset into tiles in `out_dir`; return the manifest.
+
+    Grid tiling (ALS/MLS) cuts square tiles with a buffer (pcss.datasets.tiling); frame
+    tiling (spinning-LiDAR scans) makes each scan one tile. Either way each tile has the
+    canonical columns plus `point_index` and `core`, and `manifest.json` is written last.
+    """
+    cmap = ds.class_map(class_map)
+    out_dir = Path(out_dir)
+    chunks = _counted(iter_split(ds, split, cmap, chunk_points), progress)
+    mode = ds.tiling.get("mode", "grid")
+    if mode == "frames":
+        manifest = tile_frames(chunks, out_dir)
+    else:
+        from pcss.datasets.tiling import tile_stream
+
+        manifest = tile_stream((chunk for _, chunk in chunks), out_dir,
+                               size=float(ds.tiling["size"]), buffer=float(ds.tiling["buffer"]))
+    if not manifest.get("tiles"):
+        raise CloudFormatError(ds.root, f"dataset {ds.name}, split {split}: no points (check its files and region)")
+    return manifest
+
+
+def _counted(chunks: Iterator[tuple[Path, pa.Table]], progress: Callable[[int], None] | None
+             ) -> Iterator[tuple[Path, pa.Table]]:
+    for path, chunk in chunks:
+        if progress is not None:
+            progress(chunk.num_rows)
+        yield path, chunk
+
+
+def frame_id(path: Path) -> str:
+    """`.../sequences/00/velodyne/000123.bin` → `00_000123`; other paths → their stem."""
+    if path.parent.name == "velodyne":
+        return f"{path.parent.parent.name}_{path.stem}"
+    return path.stem
+
+
+def tile_frames(chunks: Iterator[tuple[Path, pa.Table]], out_dir: Path) -> dict:
+    """One tile per scan file: every point is core; `frame` holds the scan's number."""
+    frames: dict[str, list[pa.Table]] = {}
+    for path, chunk in chunks:
+        frames.setdefault(frame_id(path), []).append(chunk)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    entries = {}
+    for tile, parts in frames.items():
+        table = io.concat(parts)
+        n = table.num_rows
+        number = int(tile.rsplit("_", 1)[-1]) if tile.rsplit("_", 1)[-1].isdigit() else 0
+        table = (table.append_column("frame", pa.array(np.full(n, number, np.int32)))
+                      .append_column("point_index", pa.array(np.arange(n, dtype=np.int64)))
+                      .append_column("core", pa.array(np.ones(n, dtype=bool))))
+        table = io.update_metadata(table, tile=tile)
+        io.write(table, out_dir / f"{tile}.parquet")
+        entries[tile] = {"core_points": n, "points": n}
+    manifest = {"mode": "frames", "tiles": entries, "total_points": sum(e["points"] for e in entries.values())}
+    write_manifest(manifest, out_dir)
+    return manifest
+
+
+def write_manifest(manifest: dict, out_dir: Path) -> None:
+    with atomic_path(Path(out_dir) / "manifest.json") as tmp:
+        tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))

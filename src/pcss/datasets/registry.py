@@ -1,0 +1,177 @@
+"""The dataset registry: one YAML file per dataset in ``config/datasets``, validated on load.
+
+A `Dataset` says where a dataset's raw files are, how to read them (``pcss.io`` format and
+options), how to turn native coordinates into metres, which class map turns the dataset's own
+label ids into an experiment's classes, and which files (and regions of them) form each split.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from pcss.config import validate_against
+from pcss.errors import ConfigError
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+DEFAULT_REGISTRY = REPO_ROOT / "config" / "datasets"
+DATASET_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "dataset.schema.yaml"
+
+# Defaults for the environment variables dataset locations use.
+# PCSS_SHARED_DATA defaults to the shared/ folder beside the checkout, wherever the workflow runs.
+ENV_DEFAULTS = {"PCSS_SHARED_DATA": str(REPO_ROOT.parent / "shared" / "data"),
+                "PCSS_DATASETS_ROOT": "resources/datasets"}
+
+_VAR = re.compile(r"\$\{(\w+)(?::-([^}]*))?\}")
+
+
+def expand(text: str, env: Mapping[str, str] | None = None) -> str:
+    """Expand ``${VAR}`` and ``${VAR:-default}``; unset variables without default use ENV_DEFAULTS."""
+    env = os.environ if env is None else env
+
+    def sub(match: re.Match) -> str:
+        name, default = match.group(1), match.group(2)
+        value = env.get(name) or default or ENV_DEFAULTS.get(name)
+        if value is None:
+            raise ConfigError(f"environment variable {name} is not set (needed by {text!r})")
+        return value
+
+    return _VAR.sub(sub, text)
+
+
+@dataclass(frozen=True)
+class ClassMap:
+    """Native label id → experiment class index; unlisted ids go to `ignore`."""
+
+    name: str
+    names: tuple[str, ...]
+    mapping: dict[int, int]
+    ignore: int = -1
+
+    def lookup(self) -> tuple[Any, int]:
+        """A dense lookup array for native ids 0..max, and its offset (for negative ids)."""
+        import numpy as np
+
+        keys = list(self.mapping)
+        low = min(min(keys, default=0), 0)
+        table = np.full(max(keys, default=0) - low + 1, self.ignore, dtype=np.int32)
+        for native, cls in self.mapping.items():
+            table[native - low] = cls
+        return table, low
+
+
+@dataclass(frozen=True)
+class SplitPart:
+    files: tuple[str, ...]
+    region: dict[str, float] | None = None
+    list_file: str | None = None
+
+
+@dataclass(frozen=True)
+class Dataset:
+    name: str
+    kind: str
+    format: str
+    location: str
+    read: dict[str, Any]
+    unit: str
+    to_metres: float
+    offset: tuple[float, float, float]
+    crs: str
+    tiling: dict[str, Any]
+    classes: dict[int, str]
+    class_maps: dict[str, ClassMap]
+    default_class_map: str
+    splits: dict[str, tuple[SplitPart, ...]]
+    raw: dict[str, Any] = field(repr=False, default_factory=dict)
+
+    @property
+    def root(self) -> Path:
+        return Path(expand(self.location))
+
+    def class_map(self, name: str | None = None) -> ClassMap:
+        name = name or self.default_class_map
+        if name not in self.class_maps:
+            raise ConfigError(f"dataset {self.name}: no class map {name!r}; known: {sorted(self.class_maps)}")
+        return self.class_maps[name]
+
+    def split_files(self, split: str, must_exist: bool = True) -> list[Path]:
+        """The raw files of one split, sorted; an error names the dataset and pattern if none match."""
+        files: list[Path] = []
+        for part in self.parts(split):
+            files.extend(self.part_files(part, must_exist))
+        return files
+
+    def part_files(self, part: SplitPart, must_exist: bool = True) -> list[Path]:
+        found: list[Path] = []
+        for pattern in part.files:
+            full = self.root / pattern
+            matches = sorted(Path(p) for p in glob.glob(str(full), recursive=True))
+            if not matches and not glob.has_magic(pattern) and not must_exist:
+                matches = [full]
+            if not matches and must_exist:
+                raise ConfigError(f"dataset {self.name}: no raw file matches {full} "
+                                  f"(set the location in config/datasets/{self.name}.yaml or its environment variable)")
+            found.extend(matches)
+        return found
+
+    def parts(self, split: str) -> tuple[SplitPart, ...]:
+        if split not in self.splits:
+            raise ConfigError(f"dataset {self.name}: no split {split!r}; known: {sorted(self.splits)}")
+        return self.splits[split]
+
+
+def _schema() -> dict:
+    with open(DATASET_SCHEMA) as fh:
+        return yaml.safe_load(fh)
+
+
+def load_dataset(name_or_path: str | Path, registry: str | Path = DEFAULT_REGISTRY) -> Dataset:
+    """Load and validate one dataset description, by name (in `registry`) or by path."""
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        path = Path(registry) / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"unknown dataset {name_or_path!r}: {path} does not exist")
+    with open(path) as fh:
+        doc = yaml.safe_load(fh)
+    validate_against(_schema(), doc, str(path))
+    if doc["name"] != path.stem:
+        raise ConfigError(f"{path}: name {doc['name']!r} differs from the file name")
+    return _build(doc, path)
+
+
+def _build(doc: dict, path: Path) -> Dataset:
+    classes = {int(k): str(v) for k, v in (doc.get("classes") or {}).items()}
+    maps = {}
+    for map_name, spec in (doc.get("class_maps") or {}).items():
+        mapping = {int(k): int(v) for k, v in (spec.get("map") or {}).items()}
+        unknown = sorted(set(mapping) - set(classes))
+        if classes and unknown:
+            raise ConfigError(f"{path}: class map {map_name} maps ids {unknown} that are not in classes")
+        maps[map_name] = ClassMap(map_name, tuple(spec["names"]), mapping, int(spec.get("ignore", -1)))
+    splits = {
+        split: tuple(SplitPart(tuple(p.get("files") or ()), p.get("region"), p.get("list_file")) for p in parts)
+        for split, parts in (doc.get("splits") or {}).items()
+    }
+    default_map = doc.get("default_class_map")
+    if default_map is not None and default_map not in maps:
+        raise ConfigError(f"{path}: default_class_map {default_map!r} is not among {sorted(maps)}")
+    offset = tuple(float(v) for v in (doc.get("offset") or (0, 0, 0)))
+    return Dataset(
+        name=doc["name"], kind=doc["kind"], format=doc["format"], location=str(doc["location"]),
+        read=dict(doc.get("read") or {}), unit=doc.get("unit", "unknown"),
+        to_metres=float(doc.get("to_metres", 1.0)), offset=offset, crs=str(doc.get("crs", "unknown")),
+        tiling=dict(doc.get("tiling") or {"mode": "grid", "size": 50, "buffer": 3}),
+        classes=classes, class_maps=maps, default_class_map=default_map, splits=splits, raw=doc,
+    )
+
+
+def available(registry: str | Path = DEFAULT_REGISTRY) -> list[str]:
+    return sorted(p.stem for p in Path(registry).glob("*.yaml"))

@@ -1,0 +1,382 @@
+"""LAS/LAZ (1.2-1.4, every point format) to and from canonical tables, with laspy.
+
+Reading applies scale/offset (float64 coordinates), maps the standard dimensions onto the
+canonical columns (classification -> ``label``), passes extra-bytes dimensions through under
+their own names, detects the coordinate unit from the GeoTIFF keys or the WKT VLR (no pyproj),
+and keeps the file's scales/offsets/point format/version under metadata ``las`` so that writing
+a read table reproduces the integer coordinates exactly.
+
+Writing is deterministic (fixed creation date, no wall clock) and atomic. A small ``pcss`` VLR
+records which column became the classification and the table's metadata, so a table written
+and read back comes out identical (for example ``class`` predictions beside a ``label``
+extra-bytes column, which CloudCompare shows as a scalar field).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import re
+from pathlib import Path
+from typing import Any, Iterator
+
+import laspy
+import numpy as np
+import pyarrow as pa
+
+from pcss.errors import CloudFormatError
+from pcss.io.atomic import atomic_path
+from pcss.io.canonical import COLUMN_TYPES, make_table, metadata
+
+# Standard LAS dimensions that are canonical columns under the same name.
+_DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red", "green", "blue", "nir")
+# LAS 1.4 formats 6-10 store the scan angle in units of 0.006 degree; canonical is degrees.
+_SCAN_ANGLE_STEP = 0.006
+_FIXED_DATE = dt.date(2000, 1, 1)
+_PCSS_VLR = ("pcss", 1)
+_MAX_VLR_BYTES = 65000
+# Point formats each version may hold (LAS specifications 1.2, 1.3, 1.4).
+_FORMATS_BY_VERSION = {"1.2": range(0, 4), "1.3": range(0, 6), "1.4": range(0, 11)}
+# ProjLinearUnitsGeoKey values (EPSG unit codes) -> canonical unit names.
+_EPSG_UNITS = {9001: "m", 9002: "foot", 9003: "us_survey_foot"}
+_LINEAR_UNITS_KEY = 3076
+
+
+# ----------------------------------------------------------------------------- reading
+
+def read_las(path: str | Path, **spec: Any) -> pa.Table:
+    """Read a whole LAS/LAZ file into a canonical table."""
+    path = Path(path)
+    _no_options(path, spec)
+    with _open(path) as reader:
+        header = reader.header
+        _check_size(path, header)
+        points = _guard(path, lambda: reader.read_points(header.point_count))
+        return _table(path, header, points)
+
+
+def iter_las(path: str | Path, chunk_points: int, **spec: Any) -> Iterator[pa.Table]:
+    """Yield canonical tables of at most `chunk_points` rows, streaming (never the whole file)."""
+    path = Path(path)
+    _no_options(path, spec)
+    with _open(path) as reader:
+        _check_size(path, reader.header)
+        chunks = _guard(path, lambda: reader.chunk_iterator(chunk_points))
+        while True:
+            points = _guard(path, lambda: next(chunks, None))
+            if points is None:
+                return
+            yield _table(path, reader.header, points)
+
+
+def _no_options(path: Path, spec: dict) -> None:
+    if spec:
+        raise CloudFormatError(path, f"unknown LAS read option(s) {sorted(spec)}")
+
+
+def _open(path: Path) -> laspy.LasReader:
+    if path.stat().st_size == 0:
+        raise CloudFormatError(path, "empty file (no LAS header)")
+    return _guard(path, lambda: laspy.open(path))
+
+
+def _guard(path: Path, action):
+    """Run a laspy call, turning its exceptions into CloudFormatError naming the file."""
+    try:
+        return action()
+    except CloudFormatError:
+        raise
+    except (laspy.LaspyException, ValueError, OSError, EOFError, RuntimeError) as exc:
+        raise CloudFormatError(path, f"not a readable LAS/LAZ file ({exc})") from exc
+
+
+def _check_size(path: Path, header: laspy.LasHeader) -> None:
+    # laspy's own message for a short file ("buffer size must be a multiple...") says nothing
+    # about truncation; uncompressed files can be checked against the header up front.
+    if header.are_points_compressed:
+        return
+    needed = header.offset_to_point_data + header.point_count * header.point_format.size
+    actual = path.stat().st_size
+    if actual < needed:
+        held = max(actual - header.offset_to_point_data, 0) // header.point_format.size
+        raise CloudFormatError(
+            path, f"truncated: the header says {header.point_count} points, the file holds {held}")
+
+
+def _table(path: Path, header: laspy.LasHeader, points) -> pa.Table:
+    stored = _stored(header)
+    columns = _standard_columns(points, header.point_format)
+    name = stored.get("classification", "label")
+    if name:
+        columns[name] = np.asarray(points["classification"])
+    for extra, values in _extra_columns(points, header.point_format).items():
+        if extra in columns:
+            raise CloudFormatError(path, f"extra-bytes dimension {extra!r} clashes with a standard column")
+        columns[extra] = values
+    return make_table(columns, _metadata(path, header, stored.get("metadata", {})), source=path)
+
+
+def _standard_columns(points, fmt: laspy.PointFormat) -> dict[str, np.ndarray]:
+    names = set(fmt.standard_dimension_names)
+    columns = {axis: np.asarray(getattr(points, axis), dtype=np.float64) for axis in "xyz"}
+    for name in _DIRECT:
+        if name in names:
+            columns[name] = np.asarray(points[name])
+    if "scan_angle" in names:
+        columns["scan_angle"] = np.asarray(points["scan_angle"], dtype=np.float64) * _SCAN_ANGLE_STEP
+    elif "scan_angle_rank" in names:
+        columns["scan_angle"] = np.asarray(points["scan_angle_rank"])
+    return columns
+
+
+def _extra_columns(points, fmt: laspy.PointFormat) -> dict[str, np.ndarray]:
+    columns = {}
+    for name in fmt.extra_dimension_names:
+        values = np.asarray(points[name])
+        if values.ndim == 1:
+            columns[name] = values
+        else:  # array-valued extra bytes (e.g. a 3-vector) become one column per element
+            for i in range(values.shape[1]):
+                columns[f"{name}_{i}"] = values[:, i]
+    return columns
+
+
+def _stored(header: laspy.LasHeader) -> dict[str, Any]:
+    """What a pcss writer recorded in its VLR (empty for files from other software)."""
+    for vlr in header.vlrs:
+        if (vlr.user_id, vlr.record_id) == _PCSS_VLR:
+            try:
+                return json.loads(vlr.record_data_bytes())
+            except ValueError:
+                return {}
+    return {}
+
+
+def _metadata(path: Path, header: laspy.LasHeader, stored: dict[str, Any]) -> dict[str, Any]:
+    meta = {k: v for k, v in stored.items() if k not in ("source", "points", "las")}
+    wkt = _wkt(header)
+    unit = _unit(header, wkt)
+    if unit != "unknown" or "unit" not in meta:
+        meta["unit"] = unit
+    if wkt is not None:
+        meta["crs"] = wkt
+    meta["source"] = str(path)
+    meta["las"] = {
+        "version": str(header.version),
+        "point_format": int(header.point_format.id),
+        "scales": [float(s) for s in header.scales],
+        "offsets": [float(o) for o in header.offsets],
+        "creation_date": header.creation_date.isoformat() if header.creation_date else None,
+        "global_encoding": int(header.global_encoding.value),
+    }
+    return meta
+
+
+# ----------------------------------------------------------------------------- units
+
+def _unit(header: laspy.LasHeader, wkt: str | None) -> str:
+    """Coordinate unit from the GeoKeyDirectory (key 3076) or else the WKT; 'unknown' if neither."""
+    for vlr in header.vlrs:
+        for key in getattr(vlr, "geo_keys", None) or []:
+            # tiff_tag_location 0 means the value is stored inline in value_offset.
+            if key.id == _LINEAR_UNITS_KEY and key.tiff_tag_location == 0 and key.value_offset in _EPSG_UNITS:
+                return _EPSG_UNITS[key.value_offset]
+    return _wkt_unit(wkt) if wkt else "unknown"
+
+
+def _wkt(header: laspy.LasHeader) -> str | None:
+    for vlr in header.vlrs:
+        if vlr.record_id == 2112 and vlr.user_id in ("LASF_Projection", "liblas"):
+            text = vlr.record_data_bytes().decode("ascii", errors="replace").rstrip("\x00").strip()
+            if text:
+                return text
+    return None
+
+
+_WKT_UNIT = re.compile(r'(?:LENGTHUNIT|UNIT)\[\s*"([^"]*)"\s*,\s*([-+0-9.eE]+)')
+
+
+def _wkt_unit(wkt: str) -> str:
+    """The first linear unit in a WKT1/WKT2 string (angular units of the GEOGCS are skipped)."""
+    for name, factor in _WKT_UNIT.findall(wkt):
+        lowered, value = name.lower(), float(factor)
+        if "degree" in lowered or "radian" in lowered or "grad" in lowered:
+            continue
+        if "us" in lowered.replace("_", " ").split() or "survey" in lowered or abs(value - 1200 / 3937) < 1e-9:
+            return "us_survey_foot"
+        if "foot" in lowered or "feet" in lowered or abs(value - 0.3048) < 1e-9:
+            return "foot"
+        if value == 1.0:
+            return "m"
+        return "unknown"
+    return "unknown"
+
+
+# ----------------------------------------------------------------------------- writing
+
+def write_las(table: pa.Table, path: str | Path, classification: str = "class",
+              point_format: int | None = None, version: str | None = None) -> None:
+    """Write a canonical table as LAS (or LAZ, by the extension), byte-identical for equal input.
+
+    `classification` names the column written as the LAS classification (``label`` is used when
+    it is absent; no column -> 0). Other non-standard columns become extra bytes. Point format
+    and version default to the source file's (metadata ``las``), else 1.4 with a format that
+    holds the table's colour/NIR. Scales/offsets come from the metadata when the coordinates fit
+    them, else 0.001 with an offset rounded to whole units. Intensities that are not integers are
+    stored rounded (values in [0, 1] scaled by 65535), the only lossy case.
+    """
+    path = Path(path)
+    meta = metadata(table)
+    source = classification if classification in table.column_names else (
+        "label" if "label" in table.column_names else None)
+    version, fmt = _choose_format(table, meta.get("las") or {}, point_format, version)
+    header = _header(path, table, meta, fmt, version, source)
+    record = laspy.ScaleAwarePointRecord.zeros(table.num_rows, header=header)
+    used = _fill_standard(path, table, record, header, source)
+    _fill_extra(table, record, used)
+    data = laspy.LasData(header=header, points=record)
+    with atomic_path(path) as tmp:
+        _write_guard(path, lambda: data.write(str(tmp), do_compress=path.suffix.lower() == ".laz"))
+
+
+def _write_guard(path: Path, action) -> None:
+    try:
+        action()
+    except (laspy.LaspyException, ValueError, OverflowError, OSError) as exc:
+        raise CloudFormatError(path, f"cannot write LAS ({exc})") from exc
+
+
+def _choose_format(table: pa.Table, las_meta: dict, point_format: int | None,
+                   version: str | None) -> tuple[str, int]:
+    version = str(version or las_meta.get("version") or "1.4")
+    if version not in _FORMATS_BY_VERSION:
+        raise CloudFormatError(None, f"LAS version {version!r} not supported; use one of {sorted(_FORMATS_BY_VERSION)}")
+    if point_format is None and las_meta.get("point_format") in _FORMATS_BY_VERSION[version]:
+        point_format = las_meta["point_format"]
+    if point_format is None:
+        names = set(table.column_names)
+        colour = {"red", "green", "blue"} & names
+        if version == "1.4":
+            point_format = 8 if "nir" in names else (7 if colour else 6)
+        else:
+            point_format = (2 if colour else 0) + (1 if "gps_time" in names else 0)
+    if point_format not in _FORMATS_BY_VERSION[version]:
+        raise CloudFormatError(None, f"point format {point_format} does not exist in LAS {version}")
+    return version, int(point_format)
+
+
+def _header(path: Path, table: pa.Table, meta: dict, fmt: int, version: str,
+            source: str | None) -> laspy.LasHeader:
+    header = laspy.LasHeader(point_format=fmt, version=version)
+    las_meta = meta.get("las") or {}
+    header.scales, header.offsets = _scales_offsets(table, las_meta)
+    date = las_meta.get("creation_date")
+    header.creation_date = dt.date.fromisoformat(date) if date else _FIXED_DATE
+    if las_meta.get("version") == version and las_meta.get("global_encoding") is not None:
+        header.global_encoding.value = int(las_meta["global_encoding"])
+    crs = meta.get("crs")
+    if isinstance(crs, str) and re.match(r"\s*(PROJCS|GEOGCS|COMPD_CS|GEOCCS|PROJCRS|GEOGCRS|COMPOUNDCRS)\[", crs):
+        header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(crs))
+        if version == "1.4":
+            header.global_encoding.wkt = True
+    header.vlrs.append(_pcss_vlr(meta, source))
+    return header
+
+
+def _pcss_vlr(meta: dict, source: str | None) -> laspy.VLR:
+    kept = {k: v for k, v in meta.items() if k not in ("source", "points", "las", "crs")}
+    payload = json.dumps({"classification": source, "metadata": kept}, sort_keys=True).encode()
+    if len(payload) > _MAX_VLR_BYTES:  # a VLR holds at most 65535 bytes: keep the column name only
+        payload = json.dumps({"classification": source}).encode()
+    return laspy.VLR(user_id=_PCSS_VLR[0], record_id=_PCSS_VLR[1], description="pcss columns",
+                     record_data=payload)
+
+
+def _scales_offsets(table: pa.Table, las_meta: dict) -> tuple[np.ndarray, np.ndarray]:
+    xyz = [table.column(a).to_numpy() for a in "xyz"]
+    if las_meta.get("scales") and las_meta.get("offsets"):
+        scales, offsets = np.asarray(las_meta["scales"], float), np.asarray(las_meta["offsets"], float)
+        if all(_fits_int32(v, s, o) for v, s, o in zip(xyz, scales, offsets)):
+            return scales, offsets
+    offsets = np.array([np.round((v.min() + v.max()) / 2) if v.size else 0.0 for v in xyz])
+    scales = np.full(3, 0.001)
+    for i, (values, offset) in enumerate(zip(xyz, offsets)):
+        while not _fits_int32(values, scales[i], offset):  # very wide extents: coarser steps
+            scales[i] *= 10
+    return scales, offsets
+
+
+def _fits_int32(values: np.ndarray, scale: float, offset: float) -> bool:
+    if not values.size:
+        return True
+    ints = np.round((values - offset) / scale)
+    return ints.min() >= np.iinfo(np.int32).min and ints.max() <= np.iinfo(np.int32).max
+
+
+def _fill_standard(path: Path, table: pa.Table, record, header: laspy.LasHeader,
+                   source: str | None) -> set[str]:
+    """Write coordinates and standard dimensions; return the table columns consumed."""
+    fmt = header.point_format
+    names = set(fmt.standard_dimension_names)
+    for axis, scale, offset in zip("XYZ", header.scales, header.offsets):
+        values = table.column(axis.lower()).to_numpy()
+        record[axis] = np.round((values - offset) / scale).astype(np.int32)
+    used = {"x", "y", "z"}
+    if source is not None:
+        record["classification"] = _fit(path, table, source, fmt, "classification")
+        used.add(source)
+    if "scan_angle" in table.column_names:
+        degrees = table.column("scan_angle").to_numpy().astype(np.float64)
+        dim = "scan_angle" if "scan_angle" in names else "scan_angle_rank"
+        raw = degrees / _SCAN_ANGLE_STEP if dim == "scan_angle" else degrees
+        record[dim] = _fit(path, table, "scan_angle", fmt, dim, np.round(raw))
+        used.add("scan_angle")
+    for name in _DIRECT:
+        if name in names and name in table.column_names:
+            values = _las_intensity(table) if name == "intensity" else None
+            record[name] = _fit(path, table, name, fmt, name, values)
+            used.add(name)
+    return used
+
+
+def _las_intensity(table: pa.Table) -> np.ndarray:
+    values = table.column("intensity").to_numpy().astype(np.float64)
+    if values.size and not np.array_equal(values, np.round(values)):
+        if values.min() >= 0 and values.max() <= 1:  # normalised (e.g. RELLIS /65535)
+            values = values * 65535
+        values = np.clip(np.round(values), 0, 65535)
+    return values
+
+
+def _fit(path: Path, table: pa.Table, column: str, fmt: laspy.PointFormat, dim: str,
+         values: np.ndarray | None = None) -> np.ndarray:
+    """`values` (default: the column) checked against the LAS dimension's range, as its dtype."""
+    values = table.column(column).to_numpy() if values is None else values
+    info = fmt.dimension_by_name(dim)
+    if info.kind == laspy.DimensionKind.FloatingPoint:
+        return values.astype(np.float64)
+    signed = info.kind == laspy.DimensionKind.SignedInteger
+    low, high = (-(2 ** (info.num_bits - 1)), 2 ** (info.num_bits - 1) - 1) if signed else (0, 2 ** info.num_bits - 1)
+    if values.size and (not np.array_equal(values, np.round(values)) or values.min() < low or values.max() > high):
+        raise CloudFormatError(
+            path, f"column {column!r} does not fit LAS {dim} of point format {fmt.id} "
+                  f"(integers {low}..{high}; values {values.min()}..{values.max()})")
+    return values.astype(np.int64)
+
+
+def _fill_extra(table: pa.Table, record, used: set[str]) -> None:
+    extras = [name for name in table.column_names if name not in used]
+    if not extras:
+        return
+    params = [laspy.ExtraBytesParams(name=name, type=_numpy_type(table, name)) for name in extras]
+    record.add_extra_dims(params)
+    for name in extras:
+        record[name] = table.column(name).to_numpy()
+
+
+def _numpy_type(table: pa.Table, name: str) -> np.dtype:
+    return np.dtype(table.schema.field(name).type.to_pandas_dtype())
+
+
+# Every canonical column has a numeric dtype LAS extra bytes can hold.
+assert all(np.dtype(t.to_pandas_dtype()).kind in "iuf" for t in COLUMN_TYPES.values())

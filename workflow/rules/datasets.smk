@@ -1,0 +1,59 @@
+# Raw data → canonical tiles: synthetic scene generation, conversion + tiling, per-class summary.
+
+wildcard_constraints:
+    dataset="[A-Za-z0-9_]+",
+    split="[A-Za-z0-9_]+",
+
+
+rule synthetic_scene:
+    output:
+        directory("results/raw/{dataset}"),
+    wildcard_constraints:
+        dataset="|".join(SYNTHETIC),
+    params:
+        part=lambda w: SYNTHETIC[w.dataset],
+        options=lambda w: config["synthetic"].get(SYNTHETIC[w.dataset]) or {},
+        street=config["synthetic"].get("mls") or {},
+        seed=config["seed"],
+    log:
+        "logs/synthetic/{dataset}.log",
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=20,
+    script:
+        "../scripts/synthetic_scene.py"
+
+
+checkpoint convert:
+    input:
+        raw_inputs,
+    output:
+        directory("results/tiles/{dataset}/{split}"),
+    params:
+        registry=config["registry"],
+        class_map=lambda w: class_map_name(w.dataset),
+        chunk_points=config["chunk_points"],
+    log:
+        "logs/convert/{dataset}/{split}.log",
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=60,
+    script:
+        "../scripts/convert.py"
+
+
+rule summary:
+    input:
+        [f"results/tiles/{d}/{s}" for d, s in RUN_SPLITS],
+    output:
+        csv="results/summary/points_per_class.csv",
+        md="results/summary/points_per_class.md",
+    params:
+        pairs=RUN_SPLITS,
+    log:
+        "logs/summary.log",
+    localrule: True
+    script:
+        "../scripts/summary.py"

@@ -1,0 +1,54 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: pcss workflow configuration
+description: >
+  Validated at start-up (Snakefile). Unknown keys are errors, so a typo stops the run with the
+  key's name instead of failing deep inside a job.
+type: object
+additionalProperties: false
+required: [datasets]
+properties:
+  seed:
+    description: Seed of every random choice (synthetic scenes, samples, model initialisation).
+    type: integer
+    minimum: 0
+    default: 42
+  datasets_root:
+    description: >
+      Folder holding the thesis datasets' raw files (<root>/<name>/raw); exported as
+      PCSS_DATASETS_ROOT for config/datasets/*.yaml unless that variable is already set.
+    type: string
+    default: resources/datasets
+  registry:
+    description: Folder of dataset descriptions (one YAML per dataset); default the project's config/datasets.
+    type: string
+  chunk_points:
+    description: Points read per chunk when converting (bounds memory for huge files).
+    type: integer
+    minimum: 1000
+    default: 1000000
+  synthetic:
+    description: >
+      Parameters of the synthetic demo scenes; keys are the fields of
+      pcss.datasets.synthetic.AlsConfig / MlsConfig / FramesConfig (checked against them).
+    type: object
+    additionalProperties: false
+    properties:
+      als: {type: object}
+      mls: {type: object}
+      frames: {type: object}
+  datasets:
+    description: Datasets this run uses, by registry name, with per-run options.
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        splits:
+          description: Splits to convert (default every split of the registry entry).
+          type: array
+          items: {type: string}
+          minItems: 1
+        class_map:
+          description: Which of the dataset's class maps makes the `class` column (default its default_class_map).
+          type: string
