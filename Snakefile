@@ -1,7 +1,13 @@
 # pcss: the thesis experiments as one workflow. Thin on purpose: config, validation, includes, targets.
+import os
+
 from pcss.config import validate_config
 
-configfile: "config/config.yaml"
+# The embedded demo unless a config is given (--configfile config/thesis.yaml replaces it whole,
+# rather than being merged into the demo's dataset list).
+if not config:
+
+    configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
 config = validate_config(config, "the workflow config")

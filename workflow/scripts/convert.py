@@ -17,4 +17,4 @@ ds = load_dataset(w.dataset, p.registry)
 with tqdm(desc=f"convert {w.dataset}/{w.split}", unit=" points", mininterval=5) as bar:
     manifest = convert_split(ds, w.split, snakemake.output[0], p.class_map,  # noqa: F821
                              chunk_points=p.chunk_points, progress=bar.update)
-log.info("%s/%s: %d tiles, %d points", w.dataset, w.split, len(manifest["tiles"]), manifest["total_points"])
+log.info("%s/%s: %d tiles, %d points", w.dataset, w.split, len(manifest["tiles"]), manifest["points"])

@@ -7,7 +7,6 @@ sees metres, the experiment's `class` column and the dataset's own `label` side 
 from __future__ import annotations
 
 import json
-import logging
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -15,12 +14,10 @@ import numpy as np
 import pyarrow as pa
 
 from pcss import io
-from pcss.datasets.registry import ClassMap, Dataset, SplitPart
-from pcss.errors import CloudFormatError
+from pcss.datasets.registry import ClassMap, Dataset
+from pcss.datasets.tiling import MANIFEST, tile_stream
+from pcss.errors import CloudFormatError, ConfigError
 from pcss.io.atomic import atomic_path
-
-log = logging.getLogger(__name__)
-
 
 def convert_chunk(chunk: pa.Table, ds: Dataset, class_map: ClassMap, region: dict | None = None,
                   source: Path | None = None) -> pa.Table:
@@ -91,6 +88,9 @@ def convert_split(ds: Dataset, split: str, out_dir: str | Path, class_map: str |
     tiling (spinning-LiDAR scans) makes each scan one tile. Either way each tile has the
     canonical columns plus `point_index` and `core`, and `manifest.json` is written last.
     """
+    if ds.format == "unknown":
+        raise ConfigError(f"dataset {ds.name}: its raw format is unknown, so it cannot be converted yet; "
+                          f"see config/datasets/{ds.name}.yaml (source/notes)")
     cmap = ds.class_map(class_map)
     out_dir = Path(out_dir)
     chunks = _counted(iter_split(ds, split, cmap, chunk_points), progress)
@@ -98,8 +98,6 @@ def convert_split(ds: Dataset, split: str, out_dir: str | Path, class_map: str |
     if mode == "frames":
         manifest = tile_frames(chunks, out_dir)
     else:
-        from pcss.datasets.tiling import tile_stream
-
         manifest = tile_stream((chunk for _, chunk in chunks), out_dir,
                                size=float(ds.tiling["size"]), buffer=float(ds.tiling["buffer"]))
     if not manifest.get("tiles"):
@@ -123,27 +121,31 @@ def frame_id(path: Path) -> str:
 
 
 def tile_frames(chunks: Iterator[tuple[Path, pa.Table]], out_dir: Path) -> dict:
-    """One tile per scan file: every point is core; `frame` holds the scan's number."""
+    """One tile per scan file: every point is core; `frame` holds the scan's number.
+
+    The folder has the layout and manifest of grid tiling (pcss.datasets.tiling), so later
+    stages read frames and grid tiles alike.
+    """
     frames: dict[str, list[pa.Table]] = {}
     for path, chunk in chunks:
         frames.setdefault(frame_id(path), []).append(chunk)
     out_dir.mkdir(parents=True, exist_ok=True)
-    entries = {}
-    for tile, parts in frames.items():
-        table = io.concat(parts)
-        n = table.num_rows
-        number = int(tile.rsplit("_", 1)[-1]) if tile.rsplit("_", 1)[-1].isdigit() else 0
-        table = (table.append_column("frame", pa.array(np.full(n, number, np.int32)))
-                      .append_column("point_index", pa.array(np.arange(n, dtype=np.int64)))
-                      .append_column("core", pa.array(np.ones(n, dtype=bool))))
-        table = io.update_metadata(table, tile=tile)
-        io.write(table, out_dir / f"{tile}.parquet")
-        entries[tile] = {"core_points": n, "points": n}
-    manifest = {"mode": "frames", "tiles": entries, "total_points": sum(e["points"] for e in entries.values())}
-    write_manifest(manifest, out_dir)
+    (out_dir / MANIFEST).unlink(missing_ok=True)
+    entries = [_write_frame(tile, io.concat(parts), out_dir) for tile, parts in frames.items()]
+    manifest = {"format": "pcss-tiles", "version": 1, "mode": "frames",
+                "points": sum(e["points"] for e in entries), "tiles": entries}
+    with atomic_path(out_dir / MANIFEST) as tmp:
+        tmp.write_text(json.dumps(manifest, indent=1))
     return manifest
 
 
-def write_manifest(manifest: dict, out_dir: Path) -> None:
-    with atomic_path(Path(out_dir) / "manifest.json") as tmp:
-        tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
+def _write_frame(tile: str, table: pa.Table, out_dir: Path) -> dict:
+    n = table.num_rows
+    stem = tile.rsplit("_", 1)[-1]
+    number = int(stem) if stem.isdigit() else 0
+    table = (table.append_column("frame", pa.array(np.full(n, number, np.int32)))
+                  .append_column("point_index", pa.array(np.arange(n, dtype=np.int64)))
+                  .append_column("core", pa.array(np.ones(n, dtype=np.uint8))))
+    entry = {"id": tile, "file": f"{tile}.parquet", "core_points": n, "points": n}
+    io.write(io.update_metadata(table, tile={"id": tile, "mode": "frames"}), out_dir / entry["file"])
+    return entry

@@ -109,6 +109,8 @@ class Dataset:
         return files
 
     def part_files(self, part: SplitPart, must_exist: bool = True) -> list[Path]:
+        """A part's files: its glob patterns, then the scans its list file names (RELLIS-3D's
+        ``pt_*.lst``: one ``<scan> <label>`` pair per line, relative to the dataset root)."""
         found: list[Path] = []
         for pattern in part.files:
             full = self.root / pattern
@@ -119,7 +121,17 @@ class Dataset:
                 raise ConfigError(f"dataset {self.name}: no raw file matches {full} "
                                   f"(set the location in config/datasets/{self.name}.yaml or its environment variable)")
             found.extend(matches)
+        if part.list_file:
+            found.extend(self._listed(self.root / part.list_file, must_exist))
         return found
+
+    def _listed(self, list_file: Path, must_exist: bool) -> list[Path]:
+        if not list_file.is_file():
+            if must_exist:
+                raise ConfigError(f"dataset {self.name}: split list {list_file} does not exist")
+            return [list_file]
+        lines = [line.split() for line in list_file.read_text().splitlines() if line.strip()]
+        return [self.root / fields[0] for fields in lines]
 
     def parts(self, split: str) -> tuple[SplitPart, ...]:
         if split not in self.splits:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import csv
 import io as _io
-import json
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 
+from pcss.datasets.tiling import tile_paths
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import metadata
 
@@ -19,12 +19,11 @@ FIELDS = ["dataset", "split", "label", "label_name", "class", "class_name", "poi
 
 def class_counts(tiles_dir: str | Path, dataset: str, split: str) -> list[dict]:
     """Rows of FIELDS: one per (native label, experiment class) pair found in a split's tiles."""
-    tiles_dir = Path(tiles_dir)
-    manifest = json.loads((tiles_dir / "manifest.json").read_text())
     counts: Counter = Counter()
     meta: dict = {}
-    for tile in sorted(manifest["tiles"]):
-        table = pq.read_table(tiles_dir / f"{tile}.parquet")
+    for path in tile_paths(tiles_dir):
+        present = set(pq.read_schema(path).names)
+        table = pq.read_table(path, columns=[c for c in ("label", "class", "core") if c in present])
         meta = meta or metadata(table)
         core = table.column("core").to_numpy().astype(bool)
         n = int(core.sum())

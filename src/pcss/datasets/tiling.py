@@ -273,22 +273,25 @@ def _consume(chunks: Iterable[pa.Table], spill: _Spill, size: float, buffer: flo
              origin: Sequence[float] | None, report: _Reporter) -> tuple[TileGrid | None, dict, _Stats]:
     grid = None if origin is None else TileGrid(size, origin)
     schema, meta, stats = None, {}, _Stats()
-    for chunk in chunks:
-        source = metadata(chunk).get("source")
-        _check_schema(chunk, schema, source)
-        if schema is None:
-            schema, meta = chunk.schema.remove_metadata(), metadata(chunk)
-            spill.schema = schema.append(pa.field("point_index", pa.int64())).append(pa.field("core", pa.uint8()))
-        validate(chunk, source)
-        if chunk.num_rows == 0:
-            continue
-        if grid is None:
-            grid = TileGrid.anchored(size, chunk.column("x").to_numpy().min(), chunk.column("y").to_numpy().min())
-        pieces, rows = _split_chunk(chunk.replace_schema_metadata(None), grid, buffer, stats.points)
-        spill.add(pieces, rows)
-        stats.add(chunk)
-        report.advance(chunk.num_rows)
-    report.close()
+    try:
+        for chunk in chunks:
+            source = metadata(chunk).get("source")
+            _check_schema(chunk, schema, source)
+            if schema is None:
+                schema, meta = chunk.schema.remove_metadata(), metadata(chunk)
+                spill.schema = schema.append(pa.field("point_index", pa.int64())).append(pa.field("core", pa.uint8()))
+            # Without the metadata: a slice of a table keeps the whole table's "points" count.
+            chunk = validate(chunk.replace_schema_metadata(None), source)
+            if chunk.num_rows == 0:
+                continue
+            if grid is None:
+                grid = TileGrid.anchored(size, chunk.column("x").to_numpy().min(), chunk.column("y").to_numpy().min())
+            pieces, rows = _split_chunk(chunk, grid, buffer, stats.points)
+            spill.add(pieces, rows)
+            stats.add(chunk)
+            report.advance(chunk.num_rows)
+    finally:
+        report.close()
     meta.pop("points", None)
     return grid, meta, stats
 
@@ -337,6 +340,7 @@ def tile_stream(chunks: Iterable[pa.Table], out_dir: str | Path, size: float, bu
 def _assemble(spill: _Spill, out_dir: Path, grid: TileGrid, buffer: float, meta: dict,
               progress: Progress | bool | None) -> list[dict]:
     """Write each tile with a core point; on failure remove the ones this call wrote."""
+    spill.flush()
     report = _Reporter(progress, "tiles", len(spill.index))
     entries: list[dict] = []
     try:

@@ -26,7 +26,7 @@ import pyarrow as pa
 
 from pcss.errors import CloudFormatError
 from pcss.io.atomic import atomic_path
-from pcss.io.canonical import COLUMN_TYPES, make_table, metadata
+from pcss.io.canonical import make_table, metadata
 
 # Standard LAS dimensions that are canonical columns under the same name.
 _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red", "green", "blue", "nir")
@@ -229,11 +229,17 @@ def write_las(table: pa.Table, path: str | Path, classification: str = "class",
     meta = metadata(table)
     source = classification if classification in table.column_names else (
         "label" if "label" in table.column_names else None)
-    version, fmt = _choose_format(table, meta.get("las") or {}, point_format, version)
-    header = _header(path, table, meta, fmt, version, source)
+    version, fmt = _choose_format(path, table, meta.get("las") or {}, point_format, version)
+    header = _header(table, meta, fmt, version, source)
+    used = _standard_columns_used(table, header.point_format, source)
+    extras = [name for name in table.column_names if name not in used]
+    if extras:
+        params = [laspy.ExtraBytesParams(name=n, type=_numpy_type(table, n)) for n in extras]
+        _write_guard(path, lambda: header.add_extra_dims(params))  # e.g. names over 32 bytes
     record = laspy.ScaleAwarePointRecord.zeros(table.num_rows, header=header)
-    used = _fill_standard(path, table, record, header, source)
-    _fill_extra(table, record, used)
+    _fill_standard(path, table, record, header, source)
+    for name in extras:
+        record[name] = table.column(name).to_numpy()
     data = laspy.LasData(header=header, points=record)
     with atomic_path(path) as tmp:
         _write_guard(path, lambda: data.write(str(tmp), do_compress=path.suffix.lower() == ".laz"))
@@ -246,11 +252,11 @@ def _write_guard(path: Path, action) -> None:
         raise CloudFormatError(path, f"cannot write LAS ({exc})") from exc
 
 
-def _choose_format(table: pa.Table, las_meta: dict, point_format: int | None,
+def _choose_format(path: Path, table: pa.Table, las_meta: dict, point_format: int | None,
                    version: str | None) -> tuple[str, int]:
     version = str(version or las_meta.get("version") or "1.4")
     if version not in _FORMATS_BY_VERSION:
-        raise CloudFormatError(None, f"LAS version {version!r} not supported; use one of {sorted(_FORMATS_BY_VERSION)}")
+        raise CloudFormatError(path, f"LAS version {version!r} not supported; use one of {sorted(_FORMATS_BY_VERSION)}")
     if point_format is None and las_meta.get("point_format") in _FORMATS_BY_VERSION[version]:
         point_format = las_meta["point_format"]
     if point_format is None:
@@ -261,17 +267,18 @@ def _choose_format(table: pa.Table, las_meta: dict, point_format: int | None,
         else:
             point_format = (2 if colour else 0) + (1 if "gps_time" in names else 0)
     if point_format not in _FORMATS_BY_VERSION[version]:
-        raise CloudFormatError(None, f"point format {point_format} does not exist in LAS {version}")
+        raise CloudFormatError(path, f"point format {point_format} does not exist in LAS {version}")
     return version, int(point_format)
 
 
-def _header(path: Path, table: pa.Table, meta: dict, fmt: int, version: str,
+def _header(table: pa.Table, meta: dict, fmt: int, version: str,
             source: str | None) -> laspy.LasHeader:
     header = laspy.LasHeader(point_format=fmt, version=version)
     las_meta = meta.get("las") or {}
     header.scales, header.offsets = _scales_offsets(table, las_meta)
     date = las_meta.get("creation_date")
     header.creation_date = dt.date.fromisoformat(date) if date else _FIXED_DATE
+    header.generating_software = "pcss"  # not laspy's version string: same bytes across upgrades
     if las_meta.get("version") == version and las_meta.get("global_encoding") is not None:
         header.global_encoding.value = int(las_meta["global_encoding"])
     crs = meta.get("crs")
@@ -313,30 +320,33 @@ def _fits_int32(values: np.ndarray, scale: float, offset: float) -> bool:
     return ints.min() >= np.iinfo(np.int32).min and ints.max() <= np.iinfo(np.int32).max
 
 
+def _standard_columns_used(table: pa.Table, fmt: laspy.PointFormat, source: str | None) -> set[str]:
+    """The table columns that go into standard dimensions; the rest become extra bytes."""
+    names = set(fmt.standard_dimension_names)
+    used = {"x", "y", "z", "scan_angle"} | {n for n in _DIRECT if n in names}
+    if source is not None:
+        used.add(source)
+    return used & set(table.column_names)
+
+
 def _fill_standard(path: Path, table: pa.Table, record, header: laspy.LasHeader,
-                   source: str | None) -> set[str]:
-    """Write coordinates and standard dimensions; return the table columns consumed."""
+                   source: str | None) -> None:
     fmt = header.point_format
     names = set(fmt.standard_dimension_names)
     for axis, scale, offset in zip("XYZ", header.scales, header.offsets):
         values = table.column(axis.lower()).to_numpy()
         record[axis] = np.round((values - offset) / scale).astype(np.int32)
-    used = {"x", "y", "z"}
     if source is not None:
         record["classification"] = _fit(path, table, source, fmt, "classification")
-        used.add(source)
     if "scan_angle" in table.column_names:
         degrees = table.column("scan_angle").to_numpy().astype(np.float64)
         dim = "scan_angle" if "scan_angle" in names else "scan_angle_rank"
         raw = degrees / _SCAN_ANGLE_STEP if dim == "scan_angle" else degrees
         record[dim] = _fit(path, table, "scan_angle", fmt, dim, np.round(raw))
-        used.add("scan_angle")
     for name in _DIRECT:
         if name in names and name in table.column_names:
             values = _las_intensity(table) if name == "intensity" else None
             record[name] = _fit(path, table, name, fmt, name, values)
-            used.add(name)
-    return used
 
 
 def _las_intensity(table: pa.Table) -> np.ndarray:
@@ -364,19 +374,6 @@ def _fit(path: Path, table: pa.Table, column: str, fmt: laspy.PointFormat, dim: 
     return values.astype(np.int64)
 
 
-def _fill_extra(table: pa.Table, record, used: set[str]) -> None:
-    extras = [name for name in table.column_names if name not in used]
-    if not extras:
-        return
-    params = [laspy.ExtraBytesParams(name=name, type=_numpy_type(table, name)) for name in extras]
-    record.add_extra_dims(params)
-    for name in extras:
-        record[name] = table.column(name).to_numpy()
-
-
 def _numpy_type(table: pa.Table, name: str) -> np.dtype:
     return np.dtype(table.schema.field(name).type.to_pandas_dtype())
 
-
-# Every canonical column has a numeric dtype LAS extra bytes can hold.
-assert all(np.dtype(t.to_pandas_dtype()).kind in "iuf" for t in COLUMN_TYPES.values())

@@ -1,0 +1,182 @@
+"""PLY (binary and ASCII) to and from canonical tables, with plyfile.
+
+The default field map recognises the CloudCompare export of Toronto-3D (``scalar_Label`` etc.,
+the label stored as a float) and the Paris-CARLA-3D fields (``semantic`` -> label, ``instance``);
+``fields`` overrides it. Every other numeric vertex property passes through under its own name.
+
+Files written here carry two header comments: ``pcss-columns`` (each column's dtype, so reading
+restores dtypes the compact PLY types cannot express, e.g. int64) and ``pcss-metadata`` (the
+table's metadata). Such a file is read with the identity field map, so a round trip is exact.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+import plyfile
+import pyarrow as pa
+
+from pcss.errors import CloudFormatError
+from pcss.io.atomic import atomic_path
+from pcss.io.canonical import COLUMN_TYPES, make_table, metadata
+
+# canonical column -> PLY property names that mean it, first match wins.
+DEFAULT_FIELDS: dict[str, tuple[str, ...]] = {
+    "x": ("x",), "y": ("y",), "z": ("z",),
+    "red": ("red", "diffuse_red"), "green": ("green", "diffuse_green"), "blue": ("blue", "diffuse_blue"),
+    "intensity": ("intensity", "scalar_Intensity", "scalar_intensity"),
+    "gps_time": ("gps_time", "scalar_GPSTime", "scalar_GpsTime"),
+    "scan_angle": ("scan_angle", "scalar_ScanAngleRank", "scan_angle_rank"),
+    "label": ("label", "scalar_Label", "semantic"),
+    "instance": ("instance", "scalar_Instance"),
+}
+_COLUMNS_COMMENT = "pcss-columns "
+_METADATA_COMMENT = "pcss-metadata "
+# Compact PLY integer types, tried smallest first.
+_INT_TYPES = ("u1", "i1", "u2", "i2", "u4", "i4")
+_EXACT_DOUBLE = 2 ** 53
+_PARSE_ERRORS = (plyfile.PlyParseError, ValueError, OSError, EOFError, IndexError, KeyError, TypeError)
+
+
+def read_ply(path: str | Path, fields: Mapping[str, str | None] | None = None, **spec: Any) -> pa.Table:
+    """Read the vertex element of a PLY file into a canonical table.
+
+    `fields` maps canonical names to PLY property names (None drops the default for that name);
+    a property named there but absent from the file raises CloudFormatError.
+    """
+    path = Path(path)
+    if spec:
+        raise CloudFormatError(path, f"unknown PLY read option(s) {sorted(spec)}")
+    vertex, comments = _vertex(path)
+    names = [p.name for p in vertex.properties if isinstance(p, plyfile.PlyProperty)
+             and not isinstance(p, plyfile.PlyListProperty)]
+    dtypes, stored_meta = _own_comments(path, comments)
+    mapping = _field_map(path, names, fields, own=dtypes is not None)
+    columns = _columns(path, vertex, names, mapping, dtypes or {})
+    meta = {**stored_meta, "source": str(path)}
+    return make_table(columns, meta, source=path)
+
+
+def _vertex(path: Path) -> tuple[plyfile.PlyElement, list[str]]:
+    if path.stat().st_size == 0:
+        raise CloudFormatError(path, "empty file (no PLY header)")
+    try:
+        data = plyfile.PlyData.read(str(path))  # binary bodies are memory-mapped, then copied
+    except _PARSE_ERRORS as exc:
+        raise CloudFormatError(path, f"not a readable PLY file ({exc})") from exc
+    if "vertex" not in data:
+        elements = [e.name for e in data.elements]
+        raise CloudFormatError(path, f"PLY file has no 'vertex' element (elements: {elements})")
+    return data["vertex"], list(data.comments)
+
+
+def _own_comments(path: Path, comments: list[str]) -> tuple[dict[str, str] | None, dict[str, Any]]:
+    """The dtypes and metadata a pcss writer left in the header (None, {} for other files)."""
+    dtypes, meta = None, {}
+    try:
+        for line in comments:
+            if line.startswith(_COLUMNS_COMMENT):
+                dtypes = dict(item.split(":", 1) for item in line[len(_COLUMNS_COMMENT):].split())
+            elif line.startswith(_METADATA_COMMENT):
+                meta = json.loads(line[len(_METADATA_COMMENT):])
+    except ValueError as exc:
+        raise CloudFormatError(path, f"unreadable pcss header comment ({exc})") from exc
+    meta = {k: v for k, v in meta.items() if k not in ("source", "points")}
+    return dtypes, meta
+
+
+def _field_map(path: Path, names: list[str], fields: Mapping[str, str | None] | None,
+               own: bool) -> dict[str, str]:
+    """canonical column -> PLY property, from the defaults (or identity) and `fields`."""
+    if own:
+        mapping = {n: n for n in names}
+    else:
+        mapping = {}
+        for canonical, candidates in DEFAULT_FIELDS.items():
+            hit = next((c for c in candidates if c in names), None)
+            if hit is not None:
+                mapping[canonical] = hit
+        if "label" not in mapping and "class" in names:  # a plain 'class' is the file's label
+            mapping["label"] = "class"
+    for canonical, prop in (fields or {}).items():
+        if prop is not None and prop not in names:
+            raise CloudFormatError(
+                path, f"field map names {canonical!r} -> PLY property {prop!r}, which the file does "
+                      f"not have (vertex properties: {names})")
+        mapping = {k: v for k, v in mapping.items() if k != canonical and v != prop}
+        if prop is not None:
+            mapping[canonical] = prop
+    return mapping
+
+
+def _columns(path: Path, vertex: plyfile.PlyElement, names: list[str], mapping: dict[str, str],
+             dtypes: dict[str, str]) -> dict[str, np.ndarray]:
+    by_property = {prop: canonical for canonical, prop in mapping.items()}
+    columns: dict[str, np.ndarray] = {}
+    for prop in names:  # file order, so a written table reads back in its own column order
+        name = by_property.get(prop, prop)
+        if name in columns or (prop not in by_property and name in mapping):
+            raise CloudFormatError(path, f"PLY property {prop!r} clashes with the field map {mapping}")
+        values = np.asarray(vertex[prop])
+        values = values.astype(values.dtype.newbyteorder("="))
+        _check_integral(path, prop, name, values)
+        columns[name] = values.astype(dtypes[name]) if name in dtypes else values
+    return columns
+
+
+def _check_integral(path: Path, prop: str, name: str, values: np.ndarray) -> None:
+    # CloudCompare stores labels as floats; a fractional one means the wrong field was mapped.
+    target = COLUMN_TYPES.get(name)
+    if target is None or not pa.types.is_integer(target) or values.dtype.kind != "f":
+        return
+    bad = ~np.isfinite(values) | (values != np.round(values))
+    if bad.any():
+        raise CloudFormatError(path, f"PLY property {prop!r} (read as {name!r}) holds {int(bad.sum())} "
+                                     f"non-integer value(s), e.g. {values[bad][0]}")
+
+
+def write_ply(table: pa.Table, path: str | Path, binary: bool = True) -> None:
+    """Write a canonical table as a PLY vertex element, with compact but exact property types."""
+    path = Path(path)
+    spaced = [name for name in table.column_names if not name or any(c.isspace() for c in name)]
+    if spaced:
+        raise CloudFormatError(path, f"PLY property names cannot hold whitespace: {spaced}")
+    arrays = [(name, _compact(path, name, table.column(name).to_numpy())) for name in table.column_names]
+    data = np.empty(table.num_rows, dtype=[(name, values.dtype) for name, values in arrays])
+    for name, values in arrays:
+        data[name] = values
+    dtypes = " ".join(f"{name}:{table.schema.field(name).type.to_pandas_dtype().__name__}"
+                      for name in table.column_names)
+    meta = {k: v for k, v in metadata(table).items() if k not in ("source", "points")}
+    comments = [_COLUMNS_COMMENT + dtypes, _METADATA_COMMENT + json.dumps(meta, sort_keys=True)]
+    element = plyfile.PlyElement.describe(data, "vertex")
+    ply = plyfile.PlyData([element], text=not binary, byte_order="<", comments=comments)
+    with atomic_path(path) as tmp:
+        if binary:
+            ply.write(str(tmp))
+        else:  # plyfile formats ASCII row by row (slow); pandas writes exact shortest reprs
+            with open(tmp, "w", encoding="ascii", newline="\n") as stream:
+                stream.write(ply.header + "\n")
+                pd.DataFrame({name: values for name, values in arrays}).to_csv(
+                    stream, sep=" ", header=False, index=False, lineterminator="\n")
+
+
+def _compact(path: Path, name: str, values: np.ndarray) -> np.ndarray:
+    """The smallest PLY type that holds `values` exactly (PLY has no 64-bit integers)."""
+    if values.dtype.kind in "iu":
+        low, high = (int(values.min()), int(values.max())) if values.size else (0, 0)
+        for code in _INT_TYPES:
+            info = np.iinfo(code)
+            if info.min <= low and high <= info.max:
+                return values.astype(code)
+        if -_EXACT_DOUBLE <= low and high <= _EXACT_DOUBLE:
+            return values.astype("f8")
+        raise CloudFormatError(path, f"column {name!r} has integers too large for PLY ({low}..{high})")
+    single = values.astype("f4")
+    if np.array_equal(single.astype(values.dtype), values, equal_nan=True):
+        return single
+    return values.astype("f8")
