@@ -16,18 +16,7 @@ source:
     magnitudes so the offset path (Toronto-3D's) is exercised.
 location: "results/raw/synthetic_mls"
 format: ply
-read:
-  fields:                    # Toronto-3D's PLY property names
-    x: x
-    y: y
-    z: z
-    red: red
-    green: green
-    blue: blue
-    intensity: scalar_Intensity
-    gps_time: scalar_GPSTime
-    scan_angle: scalar_ScanAngleRank
-    label: scalar_Label
+read: {}                     # the default PLY field map reads Toronto-3D's CloudCompare names
 unit: m
 to_metres: 1.0
 offset: [627285, 4841948, 0]

@@ -72,9 +72,9 @@ def validate_config(config: dict, where: str = "config") -> dict:
 def _check_synthetic_keys(synthetic: dict, where: str) -> None:
     from pcss.datasets import synthetic as synth
 
-    classes = {"als": synth.AlsConfig, "mls": synth.MlsConfig, "frames": synth.FramesConfig}
+    classes = {"als": "AlsConfig", "mls": "MlsConfig", "frames": "FramesConfig"}
     for part, values in synthetic.items():
-        known = {f.name for f in dataclasses.fields(classes[part])}
+        known = {f.name for f in dataclasses.fields(getattr(synth, classes[part]))}
         unknown = sorted(set(values or {}) - known)
         if unknown:
             raise ConfigError(f"{where}: unknown key(s) {unknown} in synthetic/{part}; known: {sorted(known)}")

@@ -1,4 +1,4 @@
-# Helpers shared by the rule files: which datasets and splits a run uses, and where their raw files are.
+# Helpers shared by the workflow files: the datasets and splits of a run, and where their raw files are.
 from pathlib import Path
 
 from pcss.config import run_splits

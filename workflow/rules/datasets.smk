@@ -21,6 +21,8 @@ rule synthetic_scene:
     resources:
         mem_mb=4000,
         runtime=20,
+    conda:
+        "../envs/pcss.yaml"
     script:
         "../scripts/synthetic_scene.py"
 
@@ -40,6 +42,8 @@ checkpoint convert:
     resources:
         mem_mb=3000,
         runtime=60,
+    conda:
+        "../envs/pcss.yaml"
     script:
         "../scripts/convert.py"
 
@@ -55,5 +59,7 @@ rule summary:
     log:
         "logs/summary.log",
     localrule: True
+    conda:
+        "../envs/pcss.yaml"
     script:
         "../scripts/summary.py"

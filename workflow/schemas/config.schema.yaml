@@ -18,6 +18,36 @@ properties:
       PCSS_DATASETS_ROOT for config/datasets/*.yaml unless that variable is already set.
     type: string
     default: resources/datasets
+  mirror:
+    description: >
+      Base URL of a copy of the datasets' archives, laid out as <mirror>/<dataset>/<archive
+      name> (the names in config/datasets/*.yaml source/archives). When set, every archive is
+      fetched from it, also those of datasets that need registration or have no known address:
+      a mirror is where a group keeps the copies it has the right to. Unset: each archive's own
+      url, and a stop with instructions where there is none.
+    type: string
+    pattern: "^(https?|ftp)://\\S+$"
+  download:
+    description: How archives are fetched (pcss.datasets.download.fetch).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      attempts:
+        description: Tries per archive before giving up (transient errors only; a 404 fails at once).
+        type: integer
+        minimum: 1
+        default: 5
+      backoff_s:
+        description: Wait before the second try; doubled before each later one.
+        type: number
+        minimum: 0
+        default: 2
+      timeout_s:
+        description: Seconds without data after which a connection counts as dropped (then resumed).
+        type: number
+        exclusiveMinimum: 0
+        default: 60
   registry:
     description: Folder of dataset descriptions (one YAML per dataset); default the project's config/datasets.
     type: string
@@ -31,6 +61,7 @@ properties:
       Parameters of the synthetic demo scenes; keys are the fields of
       pcss.datasets.synthetic.AlsConfig / MlsConfig / FramesConfig (checked against them).
     type: object
+    default: {}
     additionalProperties: false
     properties:
       als: {type: object}

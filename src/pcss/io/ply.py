@@ -139,8 +139,12 @@ def _check_integral(path: Path, prop: str, name: str, values: np.ndarray) -> Non
                                      f"non-integer value(s), e.g. {values[bad][0]}")
 
 
-def write_ply(table: pa.Table, path: str | Path, binary: bool = True) -> None:
-    """Write a canonical table as a PLY vertex element, with compact but exact property types."""
+def write_ply(table: pa.Table, path: str | Path, binary: bool = True, pcss_comments: bool = True) -> None:
+    """Write a canonical table as a PLY vertex element, with compact but exact property types.
+
+    `pcss_comments=False` leaves out the two pcss header comments, so the file reads like a
+    third-party export (the default field map applies on reading; dtypes are the compact ones).
+    """
     path = Path(path)
     spaced = [name for name in table.column_names if not name or any(c.isspace() for c in name)]
     if spaced:
@@ -153,6 +157,8 @@ def write_ply(table: pa.Table, path: str | Path, binary: bool = True) -> None:
                       for name in table.column_names)
     meta = {k: v for k, v in metadata(table).items() if k not in ("source", "points")}
     comments = [_COLUMNS_COMMENT + dtypes, _METADATA_COMMENT + json.dumps(meta, sort_keys=True)]
+    if not pcss_comments:
+        comments = []
     element = plyfile.PlyElement.describe(data, "vertex")
     ply = plyfile.PlyData([element], text=not binary, byte_order="<", comments=comments)
     with atomic_path(path) as tmp:
