@@ -11,6 +11,7 @@ import numpy as np
 
 from pcss import __version__, io
 from pcss.errors import CloudFormatError, ConfigError
+from pcss.selection.cli import add_rank_parser
 
 
 def _info(args: argparse.Namespace) -> None:
@@ -50,6 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument("--unit", help="record this coordinate unit in the metadata")
     conv.add_argument("--spec", help='reader options as JSON, e.g. \'{"columns": ["x","y","z","label"]}\'')
     conv.set_defaults(run=_convert)
+
+    add_rank_parser(sub)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Reports: the thesis's tables and figures from the workflow's results."""
