@@ -13,8 +13,14 @@ if not config:
 config = validate_config(config, "the workflow config")
 
 
+# Set by validate_config from datasets_root unless the environment has it; passed to cluster jobs.
+envvars:
+    "PCSS_DATASETS_ROOT",
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/datasets.smk"
+include: "workflow/rules/download.smk"
 
 
 rule all:

@@ -12,6 +12,22 @@ source:
   registration: unknown
   licence: unknown
   citation: "Zolanvari et al., BMVC 2019, arXiv:1909.03613 (labels, TCD V-SENSE); raw survey Laefer et al. (NYU/UCD 2015)"
+  # Nothing downloadable is known, and the release is CloudCompare BIN, which pcss cannot read:
+  # the archive is the CloudCompare export described in docs/datasets.md, of our own making.
+  archives:
+    - name: dublin_city_ply.zip
+      url: unknown
+      sha256: unknown
+      size: unknown
+      note: >-
+        a name of our choosing: a zip of the exported PLY files in the layout of splits
+        (train/, test_area1/, test_area2/); the release's own archives are unknown
+  instructions: >-
+    Request the labelled DublinCity set from TCD V-SENSE (https://v-sense.scss.tcd.ie/dublincity/;
+    terms not recorded). Its tiles are CloudCompare BIN files: export them with CloudCompare as
+    described in docs/datasets.md ("Dublin City: the CloudCompare export") into PLY files with
+    a scalar field Label (1 building, 2 ground, 3 vegetation, 0 undefined) and put them in
+    raw/train/, raw/test_area1/ and raw/test_area2/.
   notes: >-
     The thesis credits the UCD Urban Modelling Group; UCD (with NYU) made the raw 2015 survey,
     the labels are by TCD V-SENSE. Raw survey: NYU Spatial Data Repository
@@ -20,34 +36,50 @@ source:
     says "academic use with citation; commercial use requires contact" [3P]. Third-party code
     suggests per-tile CloudCompare BIN files (e.g. T_315500_234500_NE.bin) with class
     sub-entities or folders (building, ground, vegetation), read with cloudComPy; BIN is hard
-    to read outside CloudCompare, so convert (to PLY/LAS/SBF) first: format is "unknown" until
-    a converter exists. Class hierarchy [3P]: L1 Building, Ground, Vegetation, Undefined; L2
+    to read outside CloudCompare, so it is exported to PLY first (docs/datasets.md); format
+    and classes below describe that export. Class hierarchy [3P]: L1 Building, Ground, Vegetation, Undefined; L2
     roof, facade / tree, bush / street, sidewalk, grass; L3 door, window. Thesis: "undefined"
     points removed; training area about 12 M points, 970,000 sampled at random for training
     (building 400,000, vegetation 70,000, ground 500,000); test Area 1 1,580,028 points and
     Area 2 7,002,575 points (Table 2.1), Area 2 covering Area 1.
 location: "${PCSS_DATASETS_ROOT}/dublin_city/raw"
-format: unknown
-read: {}
+# The release is CloudCompare BIN (third-party code); pcss reads the PLY files that the
+# CloudCompare export of docs/datasets.md writes: x, y, z (as in the BIN), any scalar fields CC
+# keeps (they pass through), and a scalar field "Label" (CloudCompare writes it as scalar_Label).
+format: ply
+read:
+  fields:
+    label: scalar_Label
 unit: unknown
 to_metres: 1.0          # placeholder: the unit is not known (tile names suggest metric eastings)
 offset: [0, 0, 0]
 crs: unknown
 tiling: {mode: grid, size: 50, buffer: 3}
-classes: {}             # numeric label ids not found (only the class hierarchy, by name)
+# NOT the release's ids (those are not known): the ids the export step gives each L1 class
+# sub-cloud of a tile (docs/datasets.md). L2/L3 classes are not kept apart by the export.
+classes:
+  0: undefined
+  1: building
+  2: ground
+  3: vegetation
 class_maps:
   three_class:
     description: >-
-      thesis Chapter 2: the L1 classes building, vegetation, ground ("undefined" removed). The
-      map is empty because the numeric ids are unknown; a converter must assign them.
+      thesis Chapter 2: the L1 classes building, vegetation, ground; "undefined" ignored (the
+      thesis removed it). Ids are the export convention above.
     names: [building, vegetation, ground]
     ignore: -1
-    map: {}
+    map: {1: 0, 3: 1, 2: 2}
 default_class_map: three_class
-splits: {}              # no official split; the thesis's training area, Area 1 and Area 2 are not given as coordinates or tile names
+# The thesis's training area, Area 1 and Area 2 are not given as coordinates or tile names:
+# put the exported tiles of each area in its folder.
+splits:
+  train: [{files: ["train/*.ply"], note: "which tiles form the thesis's training area is unknown"}]
+  test_area1: [{files: ["test_area1/*.ply"], note: "which tiles form Area 1 is unknown"}]
+  test_area2: [{files: ["test_area2/*.ply"], note: "which tiles form Area 2 (it covers Area 1) is unknown"}]
 unknowns:
-  - "numeric label ids (classes) and therefore the class map"
-  - "raw file format, per-point fields and dtypes (third-party code suggests CloudCompare BIN)"
+  - "the release's numeric label ids (classes lists the ids of our export step, not the release's)"
+  - "raw file format, per-point fields and dtypes (third-party code suggests CloudCompare BIN); pcss reads the PLY export of docs/datasets.md instead"
   - "archive names, sizes and direct download addresses"
   - "licence and registration terms of the labelled set"
   - "coordinate unit and CRS"

@@ -15,6 +15,33 @@ source:
   registration: false
   licence: unknown
   citation: "CMU Oakland 3-D point cloud dataset, cvpr09 release (thesis ref. [56])"
+  # Each zip lands in its split's folder whatever its member paths are (the anchor keeps the
+  # file name only): training\ and validation\ members are known [3P], testing's are not.
+  archives:
+    - name: training.zip
+      url: "http://www.cs.cmu.edu/~vmr/datasets/oakland_3d/cvpr09/data/training.zip"
+      sha256: unknown
+      size: unknown
+      extract_to: training
+      anchors: ["*.xyz_label_conf"]
+    - name: validation.zip
+      url: "http://www.cs.cmu.edu/~vmr/datasets/oakland_3d/cvpr09/data/validation.zip"
+      sha256: unknown
+      size: unknown
+      extract_to: validation
+      anchors: ["*.xyz_label_conf"]
+    - name: testing.zip
+      url: "http://www.cs.cmu.edu/~vmr/datasets/oakland_3d/cvpr09/data/testing.zip"
+      sha256: unknown
+      size: unknown
+      extract_to: testing
+      anchors: ["*.xyz_label_conf"]
+      note: "member names of this zip are not known; the anchor puts every .xyz_label_conf in testing/"
+  instructions: >-
+    No registration: the workflow downloads the three zips. By hand: fetch training.zip,
+    validation.zip and testing.zip from http://www.cs.cmu.edu/~vmr/datasets/oakland_3d/cvpr09/data/
+    into downloads/, or unzip them so that raw/training/, raw/validation/ and raw/testing/ hold
+    the *.xyz_label_conf files (the zips use Windows backslashes; 'unzip' and pcss handle them).
   notes: >-
     ASCII *.xyz_label_conf, one point per line "x y z label confidence", '#' comment lines
     first (57 of them in part3_an: the ontology). Zip member names use Windows backslashes

@@ -11,6 +11,18 @@ source:
   registration: false
   licence: CC BY-NC-ND 3.0
   citation: "Deschaud et al., Paris-CARLA-3D, Remote Sensing 13(22), 2021, doi:10.3390/rs13224713"
+  archives:
+    - name: paris_carla3d_paris.zip
+      url: unknown
+      sha256: unknown
+      size: unknown
+      anchors: ["*.ply"]      # every PLY lands in raw/
+      note: "a name of our choosing: the distribution's own archive and file names are not recorded"
+  instructions: >-
+    No account, but a password: the NPM3D page https://npm3d.fr/paris-carla-3d publishes the
+    password of its Nextcloud share. Download the six real Paris clouds (S0..S5) and put the
+    PLY files in raw/ (their names must contain S0..S5, see splits), or zip them as
+    paris_carla3d_paris.zip into downloads/.
   notes: >-
     Page: npm3d.fr "paris-carla-3d" (archived static copy at /paris-carla-3d/) [3P]. The legacy
     distribution is a Nextcloud share protected by a password published on the page [3P]
@@ -77,7 +89,7 @@ class_maps:
     names: [unlabeled, building, fence, other, pedestrian, pole, road_line, road, sidewalk,
             vegetation, vehicles, traffic_sign, static, traffic_light, dynamic, terrain]
     ignore: -1
-    map: {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 5, 6: 6, 7: 7, 8: 8, 9: 9, 10: 10, 12: 11, 18: 12, 19: 13, 20: 14, 22: 15}
+    map: {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 5, 6: 6, 7: 7, 8: 8, 9: 9, 10: 10, 12: 11, 19: 12, 18: 13, 20: 14, 22: 15}
   carla23:
     description: all 23 CARLA 0.9.10 tags, unlabeled ignored (not the thesis's scoring)
     names: [building, fences, other, pedestrian, pole, road_lines, road, sidewalk, vegetation,

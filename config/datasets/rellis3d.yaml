@@ -11,6 +11,34 @@ source:
   registration: false
   licence: CC BY-NC-SA 3.0
   citation: "RELLIS-3D, unmannedlab/RELLIS-3D README (thesis ref. [92])"
+  # The three archives the conversion needs (scans, labels, split lists); poses, images and
+  # the Velodyne clouds are not used. Anchors put every file where the README's layout has it
+  # (raw/ = the Rellis-3D folder: pt_*.lst and 0000N/...), whatever top folder a zip has.
+  archives:
+    - name: Rellis_3D_os1_cloud_node_kitti_bin.zip
+      url: unknown            # Google Drive links of the README, not recorded
+      sha256: unknown
+      size: unknown           # the README says 14 GB
+      anchors: ["0000[0-4]"]
+    - name: Rellis_3D_os1_cloud_node_semantickitti_label_id_20210614.zip
+      url: unknown
+      sha256: unknown
+      size: unknown           # the README says 174 MB
+      anchors: ["0000[0-4]"]
+      note: "name from a third party, without extension; .zip assumed"
+    - name: Rellis_3D_split.zip
+      url: unknown
+      sha256: unknown
+      size: unknown           # the README says 75 KB
+      anchors: ["pt_*.lst"]
+      note: "a name of our choosing: the split-file archive's own name is not recorded"
+  instructions: >-
+    No registration: the README (https://github.com/unmannedlab/RELLIS-3D) links the archives on
+    Google Drive (Baidu Pan mirror, code 4gk3; if the Drive quota blocks, e-mail
+    maskjp@tamu.edu). Fetch the Ouster SemanticKITTI-format scans, the Ouster annotations
+    (SemanticKITTI, the 2021-06-14 labels) and the Ouster split file, and name them as below;
+    or unpack them so that raw/ holds pt_train.lst, pt_val.lst, pt_test.lst and
+    0000N/os1_cloud_node_kitti_bin/, 0000N/os1_cloud_node_semantickitti_label_id/.
   notes: >-
     Google Drive links in the README, Baidu Pan mirror (code 4gk3); if the Drive quota blocks,
     e-mail maskjp@tamu.edu. Archives: Ouster SemanticKITTI format 14 GB

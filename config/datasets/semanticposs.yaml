@@ -11,6 +11,18 @@ source:
   registration: false
   licence: CC BY-NC-SA 3.0
   citation: "SemanticPOSS, PKU POSS lab (thesis ref. [93])"
+  archives:
+    - name: SemanticPOSS_dataset.zip
+      url: unknown            # the path .../OpenDataResource/SemanticPOSS/SemanticPOSS_dataset.zip is known, its host is not recorded
+      sha256: unknown
+      size: 2410727418
+      anchors: ["sequences"]  # raw/sequences/NN/... whether or not the zip has a top folder
+  instructions: >-
+    No account is needed, but the full address is not recorded: open the download page
+    http://www.poss.pku.edu.cn/download.html and fetch SemanticPOSS_dataset.zip
+    (2,410,727,418 bytes). One third party found that a plain GET hung and bounded HTTP Range
+    requests were needed (a download manager that splits the transfer works). Or unzip it so
+    that raw/sequences/00..05/ hold velodyne/, labels/ and tag/.
   notes: >-
     Download page http://www.poss.pku.edu.cn/download.html; one zip
     .../OpenDataResource/SemanticPOSS/SemanticPOSS_dataset.zip of 2,410,727,418 bytes (full

@@ -13,6 +13,18 @@ source:
   registration: false
   licence: CC BY-NC 4.0
   citation: "Toronto-3D, WeikaiTan/Toronto-3D README (thesis ref. [108])"
+  archives:
+    - name: Toronto_3D.zip
+      url: unknown            # the direct link of Open3D-ML's script is not recorded; the share pages are in urls
+      sha256: unknown
+      size: unknown
+      anchors: ["L00?.ply"]   # L001.ply..L004.ply land in raw/ whether or not the zip has a top folder
+      note: "name from Open3D-ML's download script; whether it holds a top folder is unknown"
+  instructions: >-
+    No registration, but no direct address: open the OneDrive share
+    https://1drv.ms/u/s!Amlc6yZnF87psX6hKS8VOQllVvj4?e=yWhrYX (or Baidu
+    https://pan.baidu.com/s/16FVZqPU-I56rFRrGWoaxXA, extraction code aewp) in a browser and
+    download Toronto_3D.zip; or put L001.ply..L004.ply in raw/.
   notes: >-
     Baidu extraction code aewp. Open3D-ML's download script unzips Toronto_3D.zip; one third
     party got 301 then 403 from OneDrive [3P]. Binary PLY (CloudCompare export): x, y, z

@@ -13,6 +13,20 @@ source:
   registration: true
   licence: unknown
   citation: "ISPRS 3D Semantic Labeling Contest, Vaihingen; reference labels Niemeyer et al. 2014"
+  archives:
+    - name: Vaihingen3D_Traininig.pts          # sic: the official spelling; used as is (no extraction)
+      url: "ftp://ftp.ipi.uni-hannover.de/ISPRS_BENCHMARK_DATASETS/Vaihingen/3DLabeling/Vaihingen3D_Traininig.pts"
+      sha256: unknown
+      size: unknown
+    - name: Vaihingen3D_EVAL_WITH_REF.pts.gz   # gunzipped into raw/Vaihingen3D_EVAL_WITH_REF.pts
+      url: "ftp://ftp.ipi.uni-hannover.de/ISPRS_BENCHMARK_DATASETS/Vaihingen/3DLabeling/Vaihingen3D_EVAL_WITH_REF.pts.gz"
+      sha256: unknown
+      size: unknown
+  instructions: >-
+    Registration: request the data with the ISPRS data-request form (linked from the benchmark
+    page); the FTP credentials arrive by e-mail. Then fetch Vaihingen3D_Traininig.pts and
+    Vaihingen3D_EVAL_WITH_REF.pts.gz from ftp.ipi.uni-hannover.de,
+    ISPRS_BENCHMARK_DATASETS/Vaihingen/3DLabeling/ (the address as reported by a third party).
   notes: >-
     Access by the ISPRS data-request form; FTP credentials arrive by e-mail [3P]. "Traininig"
     is misspelt in the official file name. The evaluation file with labels is distributed

@@ -17,3 +17,16 @@ class CloudFormatError(ValueError):
 
 class ConfigError(ValueError):
     """A configuration value is wrong; the message names the key."""
+
+
+class DownloadError(RuntimeError):
+    """A dataset file could not be fetched or verified; the message names the dataset or URL and why."""
+
+
+class ArchiveError(ValueError):
+    """A downloaded archive cannot be extracted (corrupt, unsupported, unsafe member names)."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")

@@ -1,7 +1,9 @@
 # Helpers shared by the workflow files: the datasets and splits of a run, and where their raw files are.
+import os
 from pathlib import Path
 
 from pcss.config import run_splits
+import pcss.datasets.download as acquisition
 from pcss.datasets.registry import load_dataset
 
 RUN_SPLITS = run_splits(config)
@@ -13,11 +15,43 @@ def dataset(name):
     return load_dataset(name, config["registry"])
 
 
+# Where downloads, checksums and extraction manifests go: <datasets_root>/<name>/... (validate_config
+# exported PCSS_DATASETS_ROOT from datasets_root unless the environment set it).
+DATASETS_ROOT = os.environ["PCSS_DATASETS_ROOT"]
+
+
+def acquired(name, *parts):
+    return os.path.join(DATASETS_ROOT, name, *parts)
+
+
+def extraction_manifests(ds):
+    """One manifest per archive of the registry entry: the outputs of rule extract."""
+    return [acquired(ds.name, "extracted", f"{a.name}.json") for a in acquisition.archives(ds)]
+
+
 def raw_inputs(wildcards):
-    """A synthetic dataset's generated folder, or a real dataset's raw files for the split."""
+    """What a split's conversion waits for.
+
+    - synthetic datasets: their generated folder;
+    - datasets the workflow fetched before: their extraction manifests (the same input as on
+      the first run, so nothing reruns);
+    - raw files already present (datasets_root pointing at data a user has): those files, and
+      nothing is downloaded;
+    - otherwise the extraction manifests, so download and extract run first;
+    - entries with no archives: the split's files, as before (Snakemake names a missing one).
+    """
     if wildcards.dataset in SYNTHETIC:
         return f"results/raw/{wildcards.dataset}"
-    return [str(p) for p in dataset(wildcards.dataset).split_files(wildcards.split, must_exist=False)]
+    ds = dataset(wildcards.dataset)
+    manifests = extraction_manifests(ds)
+    if manifests and all(os.path.exists(m) for m in manifests):
+        return manifests
+    present = acquisition.raw_files(ds, wildcards.split)
+    if present is not None:
+        return [str(p) for p in present]
+    if manifests:
+        return manifests
+    return [str(p) for p in ds.split_files(wildcards.split, must_exist=False)]
 
 
 def class_map_name(name):

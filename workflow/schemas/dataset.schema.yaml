@@ -104,16 +104,31 @@ $defs:
       - {const: unknown}
 
   source:
-    description: acquisition facts (download rules are added by a later issue)
+    description: >-
+      acquisition facts and what the download rules (workflow/rules/download.smk) fetch: each
+      archive is downloaded to <datasets_root>/<name>/downloads/<archive name>, verified and
+      extracted into `location`. An archive whose url is unknown, or any archive of a dataset
+      that needs registration, is not downloaded (unless a mirror is configured): the job
+      stops with `instructions`, saying what to fetch, from where and where to put it.
     type: object
     additionalProperties: false
     required: [page, urls, registration, licence, citation]
     properties:
       page: {$ref: "#/$defs/url_or_unknown"}
       urls:
-        description: direct download addresses; may be empty
+        description: download addresses or share pages as the sources give them; may be empty
         type: array
         items: {type: string, pattern: "^(https?|ftp)://\\S+$"}
+      archives:
+        description: the files the dataset is distributed as (absent or empty - nothing to fetch)
+        type: array
+        items: {$ref: "#/$defs/archive"}
+      instructions:
+        description: >-
+          how a person gets the files where the workflow cannot (registration, no known
+          address, a password): shown by the download job, with the archive and target path
+        type: string
+        minLength: 1
       registration:
         description: whether an account or request form is needed
         anyOf:
@@ -123,6 +138,43 @@ $defs:
       citation: {type: string, minLength: 1}
       notes:
         description: disagreements between sources and quirks that matter
+        type: string
+
+  archive:
+    type: object
+    additionalProperties: false
+    required: [name, url, sha256, size]
+    properties:
+      name:
+        description: >-
+          file name in downloads/ and on a mirror (<mirror>/<dataset>/<name>); its suffix picks
+          the extraction (.zip, .tar[.gz|.bz2|.xz], .tgz, .gz, .7z; anything else is copied as is)
+        type: string
+        pattern: "^[A-Za-z0-9][A-Za-z0-9._+-]*$"
+      url: {$ref: "#/$defs/url_or_unknown"}
+      sha256:
+        description: published checksum, or unknown (then the first download records one in checksums.lock)
+        anyOf:
+          - {type: string, pattern: "^[0-9a-fA-F]{64}$"}
+          - {const: unknown}
+      size:
+        description: exact size in bytes where published, else unknown
+        anyOf:
+          - {type: integer, minimum: 1}
+          - {const: unknown}
+      extract_to:
+        description: folder under location that receives the members (default location itself)
+        type: string
+        pattern: "^[A-Za-z0-9_.-]+(/[A-Za-z0-9_.-]+)*$"
+      anchors:
+        description: >-
+          glob patterns of path components; each member's path is cut to start at the first
+          component that matches one (so an unknown top folder in the archive does not matter);
+          members with no match keep their path
+        type: array
+        items: {type: string, minLength: 1}
+      note:
+        description: where the entry rests on an assumption (a name of our choosing, an assumed extension)
         type: string
 
   read:
@@ -141,6 +193,14 @@ $defs:
         type: array
         minItems: 3
         items: {$ref: "#/$defs/identifier"}
+      delimiter:
+        description: "text: column separator (default: any run of whitespace)"
+        type: string
+        minLength: 1
+      skip_rows:
+        description: "text: header lines skipped before the data"
+        type: integer
+        minimum: 0
       grid:
         description: "kitti: the frame is stored as a fixed rings x columns grid"
         type: object

@@ -18,6 +18,7 @@ from pcss.datasets.registry import ClassMap, Dataset
 from pcss.datasets.tiling import MANIFEST, tile_stream
 from pcss.errors import CloudFormatError, ConfigError
 from pcss.io.atomic import atomic_path
+from pcss.io.kitti import LABEL_FOLDERS
 
 def convert_chunk(chunk: pa.Table, ds: Dataset, class_map: ClassMap, region: dict | None = None,
                   source: Path | None = None) -> pa.Table:
@@ -114,8 +115,10 @@ def _counted(chunks: Iterator[tuple[Path, pa.Table]], progress: Callable[[int], 
 
 
 def frame_id(path: Path) -> str:
-    """`.../sequences/00/velodyne/000123.bin` → `00_000123`; other paths → their stem."""
-    if path.parent.name == "velodyne":
+    """`.../sequences/00/velodyne/000123.bin` → `00_000123` (also RELLIS-3D's
+    `00003/os1_cloud_node_kitti_bin/000123.bin` → `00003_000123`): scans of different
+    sequences share numbers, so the sequence is part of the id. Other paths → their stem."""
+    if path.parent.name in LABEL_FOLDERS:
         return f"{path.parent.parent.name}_{path.stem}"
     return path.stem
 
