@@ -1,0 +1,99 @@
+"""Trained classic models on disk: the pipeline plus what is needed to use it on a new cloud.
+
+A model file (joblib) holds the fitted Pipeline, the ordered feature columns it was trained on,
+the class names, the neighbourhood spec string(s) those columns need (so that ``pcss predict``
+can compute exactly those features), and free metadata. Joblib files are pickles: load only
+models you made or trust.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+FORMAT = "pcss-classic-model"
+FORMAT_VERSION = 1
+_SCALE_RE = re.compile(r"^(?P<feature>.+)_(?P<scale>r\d+(?:\.\d+)?|k\d+|m\d+)$")
+
+
+@dataclass
+class SavedModel:
+    """What ``load_model`` returns."""
+
+    pipeline: Any
+    feature_columns: list[str]
+    class_names: list[str]
+    neighbourhoods: list[str]
+    features: list[str]
+    metadata: dict[str, Any] = field(default_factory=dict)
+    pcss_version: str | None = None
+
+
+def split_column(column: str) -> tuple[str, str | None]:
+    """``planarity_r1.5`` -> (``planarity``, ``r1.5``); ``height`` -> (``height``, None)."""
+    m = _SCALE_RE.match(column)
+    return (m["feature"], m["scale"]) if m else (column, None)
+
+
+def infer_neighbourhoods(columns: Sequence[str]) -> list[str]:
+    """Radius spec strings implied by the columns' scale suffixes (``r1``, ``r1.5`` -> ``r1-1.5``).
+
+    Only radius scales can be inferred: a ``k100`` column does not say its search distance,
+    so kNN / minimum-count models must pass ``neighbourhoods`` to ``save_model``.
+    """
+    scales = {s for _, s in map(split_column, columns) if s}
+    other = sorted(s for s in scales if not s.startswith("r"))
+    if other:
+        raise ValueError(f"cannot infer the neighbourhood of scale(s) {other}: pass neighbourhoods=")
+    radii = sorted(float(s[1:]) for s in scales)
+    if not radii:
+        return []
+    from pcss.features.neighbourhoods import Neighbourhood
+
+    return [str(Neighbourhood.radius(*radii))]
+
+
+def save_model(path: str | Path, model, feature_columns: Sequence[str], class_names: Sequence[str],
+               metadata: Mapping[str, Any] | None = None, *,
+               neighbourhoods: Sequence[str] | str | None = None) -> Path:
+    """Write the model atomically; returns the path."""
+    import joblib
+
+    import pcss
+    from pcss.io.atomic import atomic_path
+
+    columns = [str(c) for c in feature_columns]
+    n_in = getattr(model, "n_features_in_", None)
+    if n_in is not None and n_in != len(columns):
+        raise ValueError(f"model was fitted on {n_in} features, {len(columns)} column names given")
+    if isinstance(neighbourhoods, str):
+        neighbourhoods = [neighbourhoods]
+    nbhd = list(neighbourhoods) if neighbourhoods is not None else infer_neighbourhoods(columns)
+    doc = {
+        "format": FORMAT, "format_version": FORMAT_VERSION, "pcss_version": pcss.__version__,
+        "pipeline": model, "feature_columns": columns,
+        "class_names": [str(c) for c in class_names], "neighbourhoods": nbhd,
+        "features": list(dict.fromkeys(split_column(c)[0] for c in columns)),
+        "metadata": dict(metadata or {}),
+    }
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        joblib.dump(doc, tmp, compress=3)
+    return path
+
+
+def load_model(path: str | Path) -> SavedModel:
+    """Read a model written by ``save_model``; ValueError naming the file if it is not one."""
+    import joblib
+
+    doc = joblib.load(path)
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a pcss classic model file")
+    if doc.get("format_version", 0) > FORMAT_VERSION:
+        raise ValueError(f"{path}: model format version {doc['format_version']} is newer than "
+                         f"this pcss reads ({FORMAT_VERSION})")
+    return SavedModel(doc["pipeline"], doc["feature_columns"], doc["class_names"],
+                      doc["neighbourhoods"], doc["features"], doc.get("metadata", {}),
+                      doc.get("pcss_version"))
