@@ -21,10 +21,11 @@ envvars:
 include: "workflow/rules/common.smk"
 include: "workflow/rules/datasets.smk"
 include: "workflow/rules/download.smk"
+include: "workflow/rules/features.smk"
 
 
+# Each rule file adds its stage's outputs for this config to DEFAULT_TARGETS.
 rule all:
     default_target: True
     input:
-        "results/summary/points_per_class.csv",
-        "results/summary/points_per_class.md",
+        DEFAULT_TARGETS,

@@ -16,3 +16,12 @@ datasets:
   oakland_sample: {}
   rellis3d_sample: {}
   semantickitti_sample: {}
+
+# Feature tables per dataset and neighbourhood spec: the Chapter 2 radii on the airborne data,
+# Chapter 4's 100 nearest within 0.5 m on the street data.
+features:
+  synthetic_als: [r0.5-1-1.5-2-3]
+  autzen: [r0.5-1-1.5-2-3]
+  synthetic_mls: [k100-d0.5]
+  oakland_sample: [k100-d0.5]
+

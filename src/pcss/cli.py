@@ -11,6 +11,7 @@ import numpy as np
 
 from pcss import __version__, io
 from pcss.errors import CloudFormatError, ConfigError
+from pcss.features.cli import add_features_parser
 from pcss.selection.cli import add_rank_parser
 
 
@@ -52,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument("--spec", help='reader options as JSON, e.g. \'{"columns": ["x","y","z","label"]}\'')
     conv.set_defaults(run=_convert)
 
+    add_features_parser(sub)
     add_rank_parser(sub)
     return parser
 

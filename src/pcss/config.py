@@ -16,6 +16,9 @@ from pcss.errors import ConfigError
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 CONFIG_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+# Sections with a schema file of their own (workflow/schemas/<section>.schema.yaml), so each
+# stage's options are described beside the others without one file holding every detail.
+SECTIONS = ("classic", "ranking")
 
 
 def validate_against(schema: dict, document: Any, where: str) -> None:
@@ -54,6 +57,11 @@ def validate_config(config: dict, where: str = "config") -> dict:
     schema = load_schema()
     validate_against(schema, config, where)
     config = _fill_defaults(schema, config)
+    for section in SECTIONS:
+        if section in config:
+            sub = load_schema(CONFIG_SCHEMA.with_name(f"{section}.schema.yaml"))
+            validate_against(sub, config[section], f"{where} ({section})")
+            config[section] = _fill_defaults(sub, config[section])
     os.environ.setdefault("PCSS_DATASETS_ROOT", config["datasets_root"])
     from pcss.datasets.registry import DEFAULT_REGISTRY, load_dataset
 
@@ -66,7 +74,35 @@ def validate_config(config: dict, where: str = "config") -> dict:
         if options.get("class_map"):
             ds.class_map(options["class_map"])
     _check_synthetic_keys(config.get("synthetic") or {}, where)
+    _check_features(config, where)
     return config
+
+
+def _check_features(config: dict, where: str) -> None:
+    """Feature specs parse, name datasets of the run, and fit inside the tiles' buffers."""
+    from pcss.datasets.registry import load_dataset
+    from pcss.features import registry
+    from pcss.features.neighbourhoods import Neighbourhood
+    from pcss.features.tiles import check_buffer
+
+    if config.get("feature_names") is not None:
+        try:
+            registry.resolve(config["feature_names"])
+        except (KeyError, ValueError) as exc:
+            raise ConfigError(f"{where}: feature_names: {exc}") from exc
+    for name, specs in config["features"].items():
+        if name not in config["datasets"]:
+            raise ConfigError(f"{where}: features/{name}: {name!r} is not among the run's datasets")
+        ds = load_dataset(name, config["registry"])
+        for text in specs:
+            try:
+                spec = Neighbourhood.parse(text)
+            except ValueError as exc:
+                raise ConfigError(f"{where}: features/{name}: {exc}") from exc
+            if str(spec) != text:
+                raise ConfigError(f"{where}: features/{name}: write {text!r} as {str(spec)!r} (its path form)")
+            if ds.tiling.get("mode", "grid") == "grid":
+                check_buffer(spec, float(ds.tiling["buffer"]), f"{where}: features/{name}: ")
 
 
 def _check_synthetic_keys(synthetic: dict, where: str) -> None:

@@ -9,6 +9,7 @@ from pcss.datasets.registry import load_dataset
 RUN_SPLITS = run_splits(config)
 RUN_DATASETS = sorted({name for name, _ in RUN_SPLITS})
 SYNTHETIC = {"synthetic_als": "als", "synthetic_mls": "mls", "synthetic_frames": "frames"}
+DEFAULT_TARGETS = ["results/summary/points_per_class.csv", "results/summary/points_per_class.md"]
 
 
 def dataset(name):

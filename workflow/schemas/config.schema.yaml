@@ -67,6 +67,38 @@ properties:
       als: {type: object}
       mls: {type: object}
       frames: {type: object}
+  features:
+    description: >
+      Neighbourhood specs whose feature tables the run computes, per dataset of the run:
+      r0.5-1-1.5-2-3 (spheres, all radii from one search), k100-d0.5 (k nearest within d),
+      m30-d0.5 (at least m neighbours, grown from d). The spec is part of the output path.
+    type: object
+    default: {}
+    additionalProperties:
+      type: array
+      minItems: 1
+      items:
+        type: string
+        pattern: "^(r[0-9.]+(-[0-9.]+)*|[km][0-9]+-d[0-9.]+)$"
+  feature_names:
+    description: Features to compute (pcss.features.registry names); null for every geometric feature.
+    type: [array, "null"]
+    items: {type: string}
+    default: null
+  threads:
+    description: Threads per job of each stage.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      features: {type: integer, minimum: 1, default: 2}
+      train: {type: integer, minimum: 1, default: 2}
+  classic:
+    description: Chapter 2 experiment grid (classifiers × supports × datasets); schema workflow/schemas/classic.schema.yaml.
+    type: object
+  ranking:
+    description: Chapter 4 feature ranking, selection and subsets; schema workflow/schemas/ranking.schema.yaml.
+    type: object
   datasets:
     description: Datasets this run uses, by registry name, with per-run options.
     type: object

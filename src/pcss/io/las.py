@@ -214,12 +214,12 @@ def _wkt_unit(wkt: str) -> str:
 
 # ----------------------------------------------------------------------------- writing
 
-def write_las(table: pa.Table, path: str | Path, classification: str = "class",
+def write_las(table: pa.Table, path: str | Path, classification: str | None = "class",
               point_format: int | None = None, version: str | None = None) -> None:
     """Write a canonical table as LAS (or LAZ, by the extension), byte-identical for equal input.
 
     `classification` names the column written as the LAS classification (``label`` is used when
-    it is absent; no column -> 0). Other non-standard columns become extra bytes. Point format
+    it is absent; no column, or None -> 0, every label column kept as extra bytes). Other non-standard columns become extra bytes. Point format
     and version default to the source file's (metadata ``las``), else 1.4 with a format that
     holds the table's colour/NIR. Scales/offsets come from the metadata when the coordinates fit
     them, else 0.001 with an offset rounded to whole units. Intensities that are not integers are
@@ -227,8 +227,9 @@ def write_las(table: pa.Table, path: str | Path, classification: str = "class",
     """
     path = Path(path)
     meta = metadata(table)
-    source = classification if classification in table.column_names else (
-        "label" if "label" in table.column_names else None)
+    source = None if classification is None else (
+        classification if classification in table.column_names else (
+            "label" if "label" in table.column_names else None))
     version, fmt = _choose_format(path, table, meta.get("las") or {}, point_format, version)
     header = _header(table, meta, fmt, version, source)
     used = _standard_columns_used(table, header.point_format, source)

@@ -28,3 +28,12 @@ def write_parquet(table: pa.Table, path: str | Path) -> None:
     validate(table, path)
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd")
+
+
+def write_feature_parquet(table: pa.Table, path: str | Path) -> None:
+    """Write a feature (or other per-point) table atomically: numeric columns, no coordinates needed."""
+    for field in table.schema:
+        if not (pa.types.is_integer(field.type) or pa.types.is_floating(field.type)):
+            raise CloudFormatError(path, f"column {field.name!r} has non-numeric dtype {field.type}")
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")

@@ -1,0 +1,247 @@
+"""Speed and memory of pcss.features against jakteristics and pgeof, measured in one run.
+
+    .venv/bin/python benchmarks/features_speed.py [--quick] [--threads 2] [--repeat 3]
+        [--only als,mls,knn,memory] [--no-reference]
+
+Cases (the same points and the same features: jakteristics' nine eigen features, which cover
+pgeof's eight selected ones; pcss's time for its whole geometric set, 14 features with
+roughness and height difference, is printed too, without a target):
+
+(a) airborne: the Autzen sample in metres (``$PCSS_SHARED_DATA/als/autzen_class.las``)
+    replicated side by side to ~1M points, radii 0.5, 1, 1.5, 2, 3 m. Targets: >= 20x
+    jakteristics (``compute_features``, one call per radius, ``num_threads``) and >= 4x pgeof
+    (``compute_features_selected``, one call per radius, float64).
+(b) mobile: a synthetic MLS street of ~1M points (ground with density falling off across the
+    track, ~900 pts/m² at the track, two facades, poles, shrubs, 5 mm noise), radii 0.5 and
+    1 m together: >= 4x jakteristics. kNN k = 100 within 0.5 m: >= 2x jakteristics
+    (``max_k_neighbors=100``: the first 100 found, not the nearest, so it does less than a
+    true kNN), >= 1.5x pgeof (``compute_features_selected(xyz, 0.5, 100, ...)``, its kNN path).
+(c) memory: 4M points (Autzen replicated), all five radii, in a fresh subprocess:
+    peak resident memory (``ru_maxrss``) under 2048 MB.
+
+pcss times are the median of ``--repeat`` runs after one warm-up (numba compilation
+excluded); reference times are the median of ``--repeat-reference`` runs (default 1).
+``--quick`` shrinks every cloud ~8x (targets still checked, but they are calibrated at 1M).
+Exit status 1 if any target is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+FEET = 0.3048006096012192
+RADII = (0.5, 1.0, 1.5, 2.0, 3.0)
+JAK_FEATURES = ["eigenvalue_sum", "omnivariance", "eigenentropy", "anisotropy", "planarity",
+                "linearity", "surface_variation", "sphericity", "verticality"]
+# The same nine in pcss's names (pgeof's eight selected features map onto a subset of them)
+SAME_FEATURES = ["sum_of_eigenvalues", "omnivariance", "eigenentropy", "anisotropy", "planarity",
+                 "linearity", "surface_variation", "sphericity", "verticality"]
+MEMORY_BAR_MB = 2048
+
+
+def autzen(copies_target: int) -> np.ndarray:
+    """Autzen in metres, tiled side by side to about ``copies_target`` points."""
+    import laspy
+    root = Path(os.environ.get("PCSS_SHARED_DATA", REPO.parent / "shared" / "data"))
+    las = laspy.read(root / "als" / "autzen_class.las")
+    xyz = np.column_stack([las.x, las.y, las.z]) * FEET
+    copies = max(1, round(copies_target / len(xyz)))
+    side = int(np.ceil(np.sqrt(copies)))
+    ext = xyz.max(0) - xyz.min(0) + 10.0
+    tiles = [xyz + [ext[0] * (i % side), ext[1] * (i // side), 0.0] for i in range(copies)]
+    return np.ascontiguousarray(np.concatenate(tiles))
+
+
+def mls_street(n_target: int, seed: int = 0) -> np.ndarray:
+    """A synthetic mobile-mapping street: ground, facades, poles, shrubs, 5 mm noise."""
+    rng = np.random.default_rng(seed)
+    length = 90.0 * n_target / 1_000_000
+    half, peak, h_scan = 8.0, 900.0, 2.0
+    # ground: density peak / (1 + (y / 4)^2) across the track (y = 0)
+    n = int(peak * length * 4.0 * 2 * np.arctan(half / 4.0))
+    y = 4.0 * np.tan(rng.uniform(-np.arctan(half / 4), np.arctan(half / 4), n))
+    ground = np.column_stack([rng.uniform(0, length, n), y, np.zeros(n)])
+    # facades at y = +-half, 8 m high, density falling with range from the scanner
+    parts = [ground]
+    for side in (-1.0, 1.0):
+        m = int(0.27 * peak * length * 8.0)
+        z = h_scan + half * np.tan(rng.uniform(np.arctan(-h_scan / half),
+                                               np.arctan((8.0 - h_scan) / half), m))
+        parts.append(np.column_stack([rng.uniform(0, length, m), np.full(m, side * half), z]))
+    for x in np.arange(5.0, length, 15.0):   # poles: radius 0.12 m, 7 m high
+        m = 3000
+        a = rng.uniform(0, 2 * np.pi, m)
+        parts.append(np.column_stack([x + 0.12 * np.cos(a), -6.0 + 0.12 * np.sin(a),
+                                      rng.uniform(0, 7, m)]))
+    for x in np.arange(10.0, length, 20.0):  # shrubs: isotropic blobs
+        m = 6000
+        parts.append(rng.normal([x, 6.0, 1.0], 0.6, (m, 3)))
+    xyz = np.concatenate(parts)
+    xyz += rng.normal(0, 0.005, xyz.shape)
+    return xyz[rng.permutation(len(xyz))]
+
+
+def timed(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def run_pcss(xyz, spec, threads, repeat, features=SAME_FEATURES):
+    from pcss.features import compute_features
+    compute_features(xyz[:20000], spec, features, threads=threads)   # compile / load the cache
+    out = {}
+    t = timed(lambda: out.update(compute_features(xyz, spec, features, threads=threads)), repeat)
+    counts = {k: float(v.mean()) for k, v in out.items() if k.startswith("neighbours_")}
+    return t, counts
+
+
+def run_pcss_full(xyz, spec, threads, repeat):
+    """The whole geometric set (14 features), for information."""
+    from pcss.features import GEOMETRIC
+    t, _ = run_pcss(xyz, spec, threads, repeat, list(GEOMETRIC))
+    print(f"  pcss, all {len(GEOMETRIC)} geometric features: {t:8.3f} s  "
+          f"{len(xyz) / t / 1e6:7.3f} M points/s (no target)")
+
+
+def run_jakteristics(xyz, radii, threads, repeat, max_k=50000):
+    import jakteristics
+    from jakteristics import ckdtree
+
+    def go():
+        tree = ckdtree.ckdtree.cKDTree(xyz)   # one tree for all radii (jakteristics' own cKDTree)
+        for r in radii:
+            jakteristics.compute_features(xyz, r, kdtree=tree, num_threads=threads,
+                                          feature_names=JAK_FEATURES, max_k_neighbors=max_k)
+    return timed(go, repeat)
+
+
+def run_pgeof(xyz, radii, repeat, max_knn=100000):
+    import pgeof
+    F = pgeof.EFeatureID
+    sel = [F.Linearity, F.Planarity, F.Scattering, F.Verticality, F.Curvature, F.Eigentropy,
+           F.Surface, F.Volume]
+
+    def go():
+        for r in radii:
+            pgeof.compute_features_selected(xyz, r, max_knn, sel)
+    return timed(go, repeat)
+
+
+def report(name, n, t_ours, refs, targets, results):
+    print(f"  pcss: {t_ours:8.3f} s  {n / t_ours / 1e6:7.3f} M points/s")
+    for ref, t_ref in refs.items():
+        ratio = t_ref / t_ours
+        target = targets.get(ref)
+        ok = target is None or ratio >= target
+        mark = "" if target is None else f"  target >= {target}x {'ok' if ok else 'MISSED'}"
+        print(f"  {ref:12s} {t_ref:8.3f} s  {n / t_ref / 1e6:7.3f} M points/s  ratio {ratio:6.2f}x{mark}")
+        results.append((f"{name} vs {ref}", ratio, target, ok))
+
+
+def case_als(args, results):
+    xyz = autzen(args.scale * 1_000_000)
+    print(f"(a) airborne: Autzen x{len(xyz) // 110000}, {len(xyz):,} points, radii {RADII}")
+    t, counts = run_pcss(xyz, "r0.5-1-1.5-2-3", args.threads, args.repeat)
+    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
+    run_pcss_full(xyz, "r0.5-1-1.5-2-3", args.threads, args.repeat)
+    refs = {}
+    if args.reference:
+        refs["jakteristics"] = run_jakteristics(xyz, RADII, args.threads, args.repeat_reference)
+        refs["pgeof"] = run_pgeof(xyz, RADII, args.repeat_reference)
+    report("airborne r0.5-1-1.5-2-3", len(xyz), t, refs, {"jakteristics": 20, "pgeof": 4}, results)
+
+
+def case_mls(args, results):
+    xyz = mls_street(args.scale * 1_000_000)
+    print(f"(b) mobile: synthetic street, {len(xyz):,} points, radii 0.5 and 1 m")
+    t, counts = run_pcss(xyz, "r0.5-1", args.threads, args.repeat)
+    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
+    run_pcss_full(xyz, "r0.5-1", args.threads, args.repeat)
+    refs = {}
+    if args.reference:
+        refs["jakteristics"] = run_jakteristics(xyz, (0.5, 1.0), args.threads, args.repeat_reference)
+        refs["pgeof"] = run_pgeof(xyz, (0.5, 1.0), args.repeat_reference)
+    report("mobile r0.5-1", len(xyz), t, refs, {"jakteristics": 4}, results)
+    print(f"(b) mobile: kNN k=100 within 0.5 m, {len(xyz):,} points")
+    t, counts = run_pcss(xyz, "k100-d0.5", args.threads, args.repeat)
+    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
+    run_pcss_full(xyz, "k100-d0.5", args.threads, args.repeat)
+    refs = {}
+    if args.reference:
+        refs["jakteristics"] = run_jakteristics(xyz, (0.5,), args.threads, args.repeat_reference,
+                                                max_k=100)
+        refs["pgeof"] = run_pgeof(xyz, (0.5,), args.repeat_reference, max_knn=100)
+    report("mobile k100-d0.5", len(xyz), t, refs, {"jakteristics": 2, "pgeof": 1.5}, results)
+
+
+def _memory_child(n_points: int, threads: int) -> None:
+    from pcss.features import compute_features
+    xyz = autzen(n_points)
+    t = time.perf_counter()
+    out = compute_features(xyz, "r0.5-1-1.5-2-3", threads=threads)
+    elapsed = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({"points": len(xyz), "columns": len(out), "seconds": elapsed,
+                      "peak_mb": peak}))
+
+
+def case_memory(args, results):
+    n = int(4_000_000 * args.scale)
+    cmd = [sys.executable, __file__, "--memory-child", str(n), "--threads", str(args.threads)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
+    if proc.returncode != 0:
+        print(proc.stderr)
+        results.append(("memory 4M x 5 radii", float("nan"), MEMORY_BAR_MB, False))
+        return
+    info = json.loads(proc.stdout.strip().splitlines()[-1])
+    ok = info["peak_mb"] < MEMORY_BAR_MB
+    print(f"(c) memory: {info['points']:,} points, 5 radii, {info['columns']} columns: peak "
+          f"{info['peak_mb']:.0f} MB (bar {MEMORY_BAR_MB} MB) {'ok' if ok else 'MISSED'}; "
+          f"{info['seconds']:.2f} s, {info['points'] / info['seconds'] / 1e6:.3f} M points/s")
+    results.append(("memory peak MB", info["peak_mb"], MEMORY_BAR_MB, ok))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="clouds ~8x smaller")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat-reference", type=int, default=1)
+    ap.add_argument("--only", default="als,mls,memory", help="comma list of als, mls, memory")
+    ap.add_argument("--no-reference", dest="reference", action="store_false")
+    ap.add_argument("--memory-child", type=int, default=0, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.memory_child:
+        _memory_child(args.memory_child, args.threads)
+        return 0
+    args.scale = 0.125 if args.quick else 1.0
+    import numba
+    print(f"threads {args.threads} (cores {os.cpu_count()}), numba {numba.__version__}, "
+          f"numba threading layer after first call, repeat {args.repeat}")
+    results = []
+    cases = {"als": case_als, "mls": case_mls, "memory": case_memory}
+    for name in args.only.split(","):
+        cases[name.strip()](args, results)
+    missed = [r for r in results if not r[3]]
+    print("summary:")
+    for name, value, target, ok in results:
+        print(f"  {name:40s} {value:9.2f}  target {target}  {'ok' if ok else 'MISSED'}")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

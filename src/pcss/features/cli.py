@@ -1,0 +1,79 @@
+"""`pcss features IN OUT`: per-point geometric features of any readable cloud."""
+
+from __future__ import annotations
+
+import argparse
+
+import pyarrow as pa
+
+from pcss import io
+from pcss.errors import ConfigError
+from pcss.features.compute import compute_features
+from pcss.features.neighbourhoods import Neighbourhood
+from pcss.features.registry import resolve
+
+UNITS_TO_METRES = {"m": 1.0, "foot": 0.3048, "us_survey_foot": 1200 / 3937}
+
+
+def add_features_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "features", help="per-point geometric features (Parquet, or LAS/PLY with extra fields)",
+        description="Columns are named {feature}_r{radius} (radius specs), {feature}_k{k} (kNN) "
+                    "or {feature}_m{m} (minimum count), plus neighbours_* counts; NaN where a "
+                    "feature is undefined (too few neighbours).")
+    p.add_argument("input")
+    p.add_argument("output", help=".parquet: the feature table; .las/.laz/.ply: the cloud plus the features")
+    p.add_argument("--radii", type=float, nargs="+", metavar="R", help="sphere radii in metres, e.g. 0.5 1 2")
+    p.add_argument("--knn", type=int, metavar="K", help="the K nearest neighbours (with --max-dist)")
+    p.add_argument("--min-count", type=int, metavar="M", help="at least M neighbours, grown from --max-dist")
+    p.add_argument("--max-dist", type=float, metavar="D", help="search distance for --knn / --min-count (m)")
+    p.add_argument("--features", nargs="+", help="feature names (default: every geometric feature)")
+    p.add_argument("--unit", choices=sorted(UNITS_TO_METRES), default="m",
+                   help="unit of the input coordinates (default metres)")
+    p.add_argument("--format", choices=sorted(io.FORMATS), help="input format (default: from the extension)")
+    p.add_argument("--threads", type=int, help="threads (default: all cores)")
+    p.set_defaults(run=run_features)
+
+
+def specs_from_args(args: argparse.Namespace) -> list[Neighbourhood]:
+    specs = []
+    if args.radii:
+        specs.append(Neighbourhood.radius(*args.radii))
+    for count, make in ((args.knn, Neighbourhood.knn), (args.min_count, Neighbourhood.min_count)):
+        if count is not None:
+            if args.max_dist is None:
+                raise ConfigError("--knn and --min-count need --max-dist")
+            specs.append(make(count, args.max_dist))
+    if not specs:
+        raise ConfigError("give --radii, or --knn/--min-count with --max-dist")
+    return specs
+
+
+def run_features(args: argparse.Namespace) -> None:
+    specs = specs_from_args(args)
+    names = resolve(args.features)
+    cloud = io.read(args.input, args.format)
+    scale = UNITS_TO_METRES[args.unit]
+    xyz = pa.table({c: cloud.column(c) for c in "xyz"}).to_pandas().to_numpy() * scale
+    columns: dict = {}
+    for spec in specs:
+        columns.update(compute_features(xyz, spec, names, threads=args.threads))
+    if io.infer_format(args.output) == "parquet":
+        from pcss.io.parquet import write_feature_parquet
+
+        meta = {"source": str(args.input), "neighbourhoods": [str(s) for s in specs], "features": names}
+        write_feature_parquet(io.with_metadata(pa.table(columns), meta), args.output)
+    else:
+        for name, values in columns.items():
+            cloud = cloud.append_column(name, pa.array(values))
+        io.write(cloud, args.output, **_las_options(cloud, args.output))
+    print(f"{args.output}: {cloud.num_rows} points, {len(columns)} feature columns")
+
+
+def _las_options(cloud: pa.Table, output: str) -> dict:
+    """Native labels that LAS cannot hold as a classification (Oakland's 1001..1500) stay extra bytes."""
+    if io.infer_format(output) != "las" or "label" not in cloud.column_names or "class" in cloud.column_names:
+        return {}
+    labels = cloud.column("label").to_numpy()
+    fits = labels.size == 0 or (labels.min() >= 0 and labels.max() <= 255)
+    return {} if fits else {"classification": None}

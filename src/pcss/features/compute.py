@@ -1,0 +1,235 @@
+"""Public entry points: ``compute_features`` (arrays) and ``feature_table`` (pyarrow).
+
+Flow: centre the coordinates (subtract the cloud's minimum in float64), sort them into a
+column grid once, then for chunks of query points compute primitives with one neighbour
+search per point (all scales at once) and write the float32 features of each chunk straight
+into the output. Memory is the output (4 bytes per value) plus about 70 bytes per point, and
+the primitives of one chunk.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+
+import numba
+import numpy as np
+import pyarrow as pa
+
+from pcss.features import kernels, registry
+from pcss.features.neighbourhoods import Neighbourhood
+
+CHUNK = 1 << 16   # query points per chunk of primitives (5 scales: 33 MB of float64)
+
+
+@contextlib.contextmanager
+def _threads(threads: int | None):
+    """Run numba's parallel loops on ``threads`` threads, dynamically scheduled."""
+    old_n = numba.get_num_threads()
+    old_chunk = numba.get_parallel_chunksize()
+    if threads is not None:
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    numba.set_parallel_chunksize(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old_n)
+        numba.set_parallel_chunksize(old_chunk)
+
+
+def column_names(spec: Neighbourhood | str, features=None) -> list[str]:
+    """Output columns in order: point features, then per scale its count and its features."""
+    spec = Neighbourhood.parse(spec)
+    names = registry.resolve(features)
+    point = [n for n in names if registry.BY_NAME[n].kind == "point"]
+    nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
+    cols = list(point)
+    for scale in spec.scales:
+        cols.append(f"neighbours_{scale}")
+        cols.extend(f"{n}_{scale}" for n in nbhd)
+    return cols
+
+
+def _check_xyz(xyz) -> np.ndarray:
+    xyz = np.asarray(xyz, dtype=np.float64)
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise ValueError(f"xyz must have shape (N, 3), got {xyz.shape}")
+    if xyz.shape[0] == 0:
+        raise ValueError("xyz holds no points")
+    if not np.all(np.isfinite(xyz)):
+        raise ValueError(f"{int(np.count_nonzero(~np.isfinite(xyz).all(1)))} point(s) have "
+                         "NaN or infinite coordinates")
+    return xyz
+
+
+def _query_indices(query_mask, n: int) -> np.ndarray:
+    if query_mask is None:
+        return np.arange(n, dtype=np.int64)
+    mask = np.asarray(query_mask)
+    if mask.dtype != bool or mask.shape != (n,):
+        raise ValueError(f"query_mask must be a boolean array of shape ({n},), "
+                         f"got {mask.dtype} {mask.shape}")
+    return np.flatnonzero(mask)
+
+
+def search_plan(c: np.ndarray, spec: Neighbourhood) -> tuple[float, bool]:
+    """Grid column width and accumulation mode for a search (tuned on 2 cores, see benchmark).
+
+    ``direct`` (accumulate straight from the columns, columns half the search distance) pays
+    where a point has hundreds of neighbours; sparser clouds bin candidates by shell through
+    a small buffer, with columns 3/4 of the distance. For kNN the search reaches about the
+    k-th distance (from the density), not d.
+    """
+    d = spec.distance
+    per_area = _points_per_area(c, d)
+    expected = per_area * math.pi * d * d      # neighbours of a point on a surface
+    if spec.kind == "knn" and per_area > 0:
+        d = min(d, math.sqrt(spec.count / (math.pi * per_area)))
+    direct = spec.kind == "radius" and expected > 300
+    return max((0.5 if direct or spec.kind == "knn" else 0.75) * d, 1e-6), direct
+
+
+def _points_per_area(c: np.ndarray, cell: float) -> float:
+    """Points per m² in x, y around a typical point (point-weighted, from a sample)."""
+    sample = c[:: max(1, c.shape[0] // 100_000)]
+    ix = np.floor(sample[:, 0] / cell).astype(np.int64)
+    iy = np.floor(sample[:, 1] / cell).astype(np.int64)
+    counts = np.unique(iy * (int(ix.max()) + 1) + ix, return_counts=True)[1].astype(np.float64)
+    scale = c.shape[0] / sample.shape[0]
+    return float((counts ** 2).sum() / counts.sum()) * scale / (cell * cell)
+
+
+def _columns_table(spec: Neighbourhood, nbhd: list[str], first_row: int):
+    """cols[s, f]: output row of NEIGHBOURHOOD[f] at scale s (-1 if not wanted)."""
+    order = [f.name for f in registry.NEIGHBOURHOOD]
+    cols = np.full((len(spec.scales), len(order)), -1, np.int64)
+    row = first_row
+    for s in range(len(spec.scales)):
+        for name in nbhd:
+            cols[s, order.index(name)] = row
+            row += 1
+    return cols
+
+
+def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin):
+    """Counts (S, nq) int32 and features (len(nbhd) * S, nq) float32, in query order."""
+    shift = xyz.min(axis=0)
+    c = xyz - shift
+    h, direct = search_plan(c, spec)
+    order, xs, ys, zs, start, nx, ny = kernels.build_grid(c, h)
+    span = float(np.linalg.norm(c.max(axis=0))) + h
+    del c
+    qpos, perm = _query_order(order, qidx)
+    del order
+    nq, ns = qpos.size, len(spec.scales)
+    counts = np.empty((ns, nq), np.int32)
+    feats = np.empty((len(nbhd) * ns, nq), np.float32)
+    cols = _columns_table(spec, nbhd, 0)
+    origin = np.asarray(sensor_origin, np.float64) - shift
+    radii = np.asarray(spec.radii, np.float64)
+    prim = np.empty((min(CHUNK, nq), ns, kernels.NP))
+    rough, zrange = "roughness" in nbhd, "height_difference" in nbhd
+    for t0 in range(0, nq, CHUNK):
+        part = qpos[t0:t0 + CHUNK]
+        P = prim[: part.size]
+        if spec.kind == "radius":
+            kernels.radius_primitives(xs, ys, zs, start, nx, ny, h, radii, part, origin, rough, zrange,
+                                      direct, P)
+        else:
+            k = spec.count if spec.kind == "knn" else 0
+            m = spec.count if spec.kind == "min" else 0
+            kernels.nearest_primitives(xs, ys, zs, start, nx, ny, h, radii[0], k, m, span, part,
+                                       origin, rough, zrange, P)
+        counts[:, t0:t0 + part.size] = P[:, :, kernels.P_N].T
+        registry.evaluate(P, cols, registry.MIN_NEIGHBOURS, feats, t0)
+    kernels.unpermute_rows(counts, perm)
+    kernels.unpermute_rows(feats, perm)
+    return counts, feats
+
+
+def _query_order(order: np.ndarray, qidx: np.ndarray):
+    """Sorted positions of the query points, ascending (spatial order), and for each the
+    output column it belongs to (its rank among the queries)."""
+    if qidx.size == order.size:          # every point: the grid order itself
+        return np.arange(order.size), order
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(order.size)
+    qsorted = inverse[qidx]
+    del inverse
+    perm = np.argsort(qsorted, kind="stable")
+    return qsorted[perm], perm
+
+
+def _point_feature(name, xyz, qidx, inputs):
+    feat = registry.BY_NAME[name]
+    if name == "height":
+        return feat.fn(xyz[qidx, 2], inputs["z_offset"])
+    if name == "range":
+        return feat.fn(xyz[qidx], inputs["sensor_origin"])
+    if name == "intensity":
+        if inputs["intensity"] is None:
+            raise ValueError("feature 'intensity' needs the intensity values (intensity=...)")
+        values = np.asarray(inputs["intensity"])
+        if values.shape != (xyz.shape[0],):
+            raise ValueError(f"intensity must have shape ({xyz.shape[0]},), got {values.shape}")
+        return feat.fn(values[qidx])
+    raise AssertionError(f"no inputs wired for point feature {name!r}")
+
+
+def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
+                     query_mask=None, threads: int | None = None, *,
+                     sensor_origin=(0.0, 0.0, 0.0), intensity=None,
+                     z_offset: float = 0.0) -> dict[str, np.ndarray]:
+    """Per-point features of ``xyz`` (N, 3) in the neighbourhood ``spec`` (or its string).
+
+    ``features``: registry names (default ``registry.GEOMETRIC``). ``query_mask``: compute
+    only for these points (all points still serve as neighbours); the arrays then have one
+    value per masked point, in input order. ``threads``: numba threads (default: numba's).
+    ``sensor_origin`` (range, normal_angle) is in the frame of ``xyz``; ``z_offset`` is added
+    to z for ``height``. Returns float32 arrays ``{feature}_{scale}`` / ``{feature}``, and
+    int32 ``neighbours_{scale}``, in the order of ``column_names``.
+    """
+    spec = Neighbourhood.parse(spec)
+    names = registry.resolve(features)
+    xyz = _check_xyz(xyz)
+    qidx = _query_indices(query_mask, xyz.shape[0])
+    inputs = {"sensor_origin": sensor_origin, "intensity": intensity, "z_offset": z_offset}
+    out = {n: _point_feature(n, xyz, qidx, inputs) for n in names
+           if registry.BY_NAME[n].kind == "point"}
+    nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
+    with _threads(threads):
+        counts, feats = _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin)
+    row = 0
+    for s, scale in enumerate(spec.scales):
+        out[f"neighbours_{scale}"] = counts[s]
+        for name in nbhd:
+            out[f"{name}_{scale}"] = feats[row]
+            row += 1
+    return out
+
+
+def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
+                  threads: int | None = None, *, query_mask=None,
+                  sensor_origin=(0.0, 0.0, 0.0)) -> pa.Table:
+    """The feature table of a canonical cloud tile: row-aligned, float32 features, counts.
+
+    Rows follow ``table`` (or ``table.filter(query_mask)`` when a mask is given). ``height`` is
+    z plus the tile's z offset (metadata ``offset``); ``intensity`` comes from its column.
+    The metadata (key ``pcss``) records the neighbourhood, the features and the source.
+    """
+    from pcss.io import canonical
+
+    spec = Neighbourhood.parse(spec)
+    names = registry.resolve(features)
+    meta = canonical.metadata(table)
+    xyz = np.column_stack([table.column(c).to_numpy() for c in canonical.COORDINATES])
+    intensity = table.column("intensity").to_numpy() if "intensity" in table.column_names else None
+    offset = meta.get("offset") or [0.0, 0.0, 0.0]
+    arrays = compute_features(xyz, spec, names, query_mask, threads, sensor_origin=sensor_origin,
+                              intensity=intensity, z_offset=float(offset[2]))
+    out = pa.table({k: pa.array(v) for k, v in arrays.items()})
+    info = {"neighbourhood": spec.to_dict(), "features": names,
+            "columns": list(arrays), "covariance_divisor": "n",
+            "source": {k: meta.get(k) for k in ("dataset", "source", "unit", "offset", "crs")},
+            "source_points": table.num_rows, "sensor_origin": list(map(float, sensor_origin))}
+    return canonical.with_metadata(out, info)

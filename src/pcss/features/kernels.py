@@ -1,0 +1,638 @@
+"""numba kernels: column grid, neighbour moments, closed-form 3x3 eigen-decomposition.
+
+Everything here produces *primitives* per query point and scale (``P[q, s, :]``, layout
+below); the features are functions of the primitives (``registry.py``). Design:
+
+- Points live in a grid of vertical columns (``h`` x ``h`` in x, y), sorted by column and, in
+  each column, by z (``build_grid``). A query visits the columns whose footprint meets its
+  sphere and, by binary search on z, only the z-slice the sphere can reach. Work is per
+  query point, in parallel blocks (``prange``); memory is a small buffer per thread.
+- Coordinates are centred by the caller (the cloud's minimum subtracted in float64), and all
+  sums are taken over offsets *from the query point* (|d| <= search distance), so the
+  covariance ``S2/n - m m^T`` has no cancellation from large coordinates (UTM offsets).
+- Several radii cost one search at the largest: sparse clouds keep the neighbours of the
+  largest sphere in a buffer and take one vectorised masked pass per radius; dense clouds
+  (hundreds of neighbours) take the masked passes straight over the column slices.
+- Covariance divisor: n (population), the thesis's eqs. 2.13 and 4.4 (its eq. 3.4 prints
+  n - 1); only sum_of_eigenvalues and the raw eigenvalues depend on the choice.
+
+numba caches compiled code per source file: the kernels depend only on this file, so keep
+the eigen solver here (a change in another module would not invalidate this file's cache).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+# Layout of a primitive vector P[q, s, :]
+P_N, P_L1, P_L2, P_L3, P_NX, P_NY, P_NZ, P_DZ, P_R, P_ROUGH, P_RX, P_RY, P_RZ = range(13)
+NP = 13
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
+_INLINE = dict(_JIT, inline="always")
+_SQRT3 = math.sqrt(3.0)
+
+
+# --- closed-form symmetric 3x3 eigen-decomposition ------------------------------------------
+
+@nb.njit(**_INLINE)
+def _cross_best(m00, m01, m02, m11, m12, m22):
+    """Unit vector spanning the null space of a rank-2 symmetric M (largest row cross product).
+
+    Returns (x, y, z, norm2) with norm2 the squared length before normalising (0 if rank < 2).
+    """
+    ax, ay, az = m01 * m12 - m02 * m11, m02 * m01 - m00 * m12, m00 * m11 - m01 * m01
+    bx, by, bz = m01 * m22 - m02 * m12, m02 * m02 - m00 * m22, m00 * m12 - m01 * m02
+    cx, cy, cz = m11 * m22 - m12 * m12, m12 * m02 - m01 * m22, m01 * m12 - m11 * m02
+    na, nb_, nc = ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz, cx * cx + cy * cy + cz * cz
+    if na >= nb_ and na >= nc:
+        x, y, z, n2 = ax, ay, az, na
+    elif nb_ >= nc:
+        x, y, z, n2 = bx, by, bz, nb_
+    else:
+        x, y, z, n2 = cx, cy, cz, nc
+    if n2 <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    inv = 1.0 / math.sqrt(n2)
+    return x * inv, y * inv, z * inv, n2
+
+
+@nb.njit(**_INLINE)
+def _orthogonal(x, y, z):
+    """A unit vector orthogonal to the unit vector (x, y, z)."""
+    if abs(x) <= abs(y) and abs(x) <= abs(z):
+        ox, oy, oz = 0.0, -z, y          # (x, y, z) x (1, 0, 0)
+    elif abs(y) <= abs(z):
+        ox, oy, oz = z, 0.0, -x          # (x, y, z) x (0, 1, 0)
+    else:
+        ox, oy, oz = -y, x, 0.0          # (x, y, z) x (0, 0, 1)
+    inv = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
+    return ox * inv, oy * inv, oz * inv
+
+
+@nb.njit(**_INLINE)
+def _quad(a00, a01, a02, a11, a12, a22, ux, uy, uz, vx, vy, vz):
+    """u^T A v for symmetric A."""
+    return (ux * (a00 * vx + a01 * vy + a02 * vz) + uy * (a01 * vx + a11 * vy + a12 * vz)
+            + uz * (a02 * vx + a12 * vy + a22 * vz))
+
+
+@nb.njit(**_INLINE)
+def _eig2(b00, b01, b11):
+    """Eigenvalues big >= small of [[b00, b01], [b01, b11]] and the unit eigenvector of small."""
+    mean, half = 0.5 * (b00 + b11), 0.5 * (b00 - b11)
+    root = math.sqrt(half * half + b01 * b01)
+    big = mean + root
+    small = (b00 * b11 - b01 * b01) / big if big > 0.0 else mean - root   # no cancellation
+    small = min(small, big)
+    # (b01, small - b00) and (small - b11, b01) are eigenvectors; take the longer
+    x1, y1, x2, y2 = b01, small - b00, small - b11, b01
+    n1, n2 = x1 * x1 + y1 * y1, x2 * x2 + y2 * y2
+    if n1 >= n2 and n1 > 0.0:
+        inv = 1.0 / math.sqrt(n1)
+        return big, small, x1 * inv, y1 * inv
+    if n2 > 0.0:
+        inv = 1.0 / math.sqrt(n2)
+        return big, small, x2 * inv, y2 * inv
+    return big, small, 1.0, 0.0
+
+
+@nb.njit(**_JIT)
+def eig3(a00, a01, a02, a11, a12, a22):
+    """Eigenvalues l1 >= l2 >= l3 of a symmetric 3x3 matrix and the unit eigenvector of l3.
+
+    Trigonometric closed form (Smith 1961), normal by cross products of the rows of A - l3 I.
+    The closed form loses digits where two eigenvalues nearly coincide (its error is about
+    eps l1^2 / gap): for lines (l2 - l3 small) and discs (l1 - l2 small) the best separated
+    eigenvector is deflated instead and the other two eigenvalues come from a stable 2x2
+    solve in its orthogonal complement, which keeps every eigenvalue within a few eps * l1
+    (and small ones accurate relative to l2 for lines). Where two eigenvalues are equal the
+    eigenvector is any valid one; for A = c I it is (0, 0, 1).
+    """
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)
+    if p2 <= 0.0:
+        return q, q, q, 0.0, 0.0, 1.0
+    p = math.sqrt(p2 / 6.0)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+           + a02 * (a01 * a12 - b11 * a02))
+    r = min(1.0, max(-1.0, det / (2.0 * p * p * p)))
+    phi = math.acos(r) / 3.0
+    c, sn = math.cos(phi), math.sin(phi)
+    l1 = q + 2.0 * p * c
+    l3 = q - p * (c + _SQRT3 * sn)          # 2 p cos(phi + 2 pi / 3)
+    l2 = min(max(3.0 * q - l1 - l3, l3), l1)   # rounding must not break the order
+    spread = l1 - l3
+    line = l2 - l3 < 0.05 * spread
+    disc = l1 - l2 < 1e-3 * spread
+    lam = l1 if line else l3
+    ex, ey, ez, n2 = _cross_best(a00 - lam, a01, a02, a11 - lam, a12, a22 - lam)
+    if n2 <= 0.0:
+        return l1, l2, l3, 0.0, 0.0, 1.0
+    if not (line or disc):
+        return l1, l2, l3, ex, ey, ez
+    ux, uy, uz = _orthogonal(ex, ey, ez)
+    wx, wy, wz = ey * uz - ez * uy, ez * ux - ex * uz, ex * uy - ey * ux
+    big, small, cu, cw = _eig2(_quad(a00, a01, a02, a11, a12, a22, ux, uy, uz, ux, uy, uz),
+                               _quad(a00, a01, a02, a11, a12, a22, ux, uy, uz, wx, wy, wz),
+                               _quad(a00, a01, a02, a11, a12, a22, wx, wy, wz, wx, wy, wz))
+    if line:   # e1 deflated: the complement holds l2, l3 and the normal
+        big = min(big, l1)
+        return l1, big, min(small, big), cu * ux + cw * wx, cu * uy + cw * wy, cu * uz + cw * wz
+    return big, small, min(l3, small), ex, ey, ez   # e3 deflated: the complement holds l1, l2
+
+
+# --- column grid -----------------------------------------------------------------------------
+
+@nb.njit(**_JIT)
+def _counting_sort(keys, nkeys):
+    """Stable order of ``keys`` (ints in [0, nkeys)) and the start of each key (len nkeys + 1)."""
+    start = np.zeros(nkeys + 1, np.int64)
+    for k in keys:
+        start[k + 1] += 1
+    for i in range(nkeys):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    order = np.empty(keys.size, np.int64)
+    for i in range(keys.size):
+        k = keys[i]
+        order[fill[k]] = i
+        fill[k] += 1
+    return order, start
+
+
+@nb.njit(parallel=True, **_JIT)
+def _sort_columns_by_z(order, start, z):
+    """Within each column, reorder ``order`` by z (stable)."""
+    for c in nb.prange(start.size - 1):
+        a, b = start[c], start[c + 1]
+        if b - a > 1:
+            seg = order[a:b].copy()
+            idx = np.argsort(z[seg], kind="mergesort")
+            order[a:b] = seg[idx]
+
+
+def build_grid(c: np.ndarray, h: float):
+    """Sort centred points (N, 3; all >= 0) into columns of size h.
+
+    Returns (order, xs, ys, zs, start, nx, ny): ``order[j]`` is the input index of sorted point
+    j, ``xs/ys/zs`` the sorted coordinates (contiguous), and column ``iy * nx + ix`` holds
+    sorted points ``start[col]:start[col + 1]``, ascending in z.
+    """
+    ix = np.floor(c[:, 0] / h).astype(np.int64)
+    iy = np.floor(c[:, 1] / h).astype(np.int64)
+    nx, ny = int(ix.max()) + 1, int(iy.max()) + 1
+    keys = iy * nx + ix
+    del ix, iy
+    order, start = _counting_sort(keys, nx * ny)
+    del keys
+    _sort_columns_by_z(order, start, c[:, 2])
+    xs, ys, zs = (np.ascontiguousarray(c[order, j]) for j in range(3))
+    return order, xs, ys, zs, start, nx, ny
+
+
+@nb.njit(parallel=True, **_JIT)
+def unpermute_rows(rows, perm):
+    """In place, for each row: the value at column t moves to column perm[t]."""
+    for r in nb.prange(rows.shape[0]):
+        tmp = rows[r].copy()
+        row = rows[r]
+        for t in range(perm.size):
+            row[perm[t]] = tmp[t]
+
+
+@nb.njit(**_INLINE)
+def _lower_bound(z, lo, hi, v):
+    """First index in [lo, hi) with z[index] >= v (z ascending); hi if none. Branch-free steps."""
+    n = hi - lo
+    if n <= 0:
+        return lo
+    while n > 1:
+        half = n >> 1
+        lo = lo + half if z[lo + half - 1] < v else lo
+        n -= half
+    return lo + 1 if z[lo] < v else lo
+
+
+@nb.njit(**_INLINE)
+def _upper_bound(z, lo, hi, v):
+    """First index in [lo, hi) with z[index] > v (z ascending); hi if none. Branch-free steps."""
+    n = hi - lo
+    if n <= 0:
+        return lo
+    while n > 1:
+        half = n >> 1
+        lo = lo + half if z[lo + half - 1] <= v else lo
+        n -= half
+    return lo + 1 if z[lo] <= v else lo
+
+
+@nb.njit(**_INLINE)
+def _gap(v, lo, h):
+    """Distance from v to the interval [lo, lo + h] (0 inside)."""
+    if v < lo:
+        return lo - v
+    if v > lo + h:
+        return v - lo - h
+    return 0.0
+
+
+# --- primitives from moments -----------------------------------------------------------------
+
+@nb.njit(**_JIT)
+def _finish(acc, radius, rx, ry, rz, rough, out):
+    """Primitives from moments ``acc`` (n, S1[3], S2[6], zmin, zmax) into ``out``."""
+    n = acc[0]
+    out[P_N] = n
+    out[P_DZ] = acc[11] - acc[10]
+    out[P_R] = radius
+    out[P_RX], out[P_RY], out[P_RZ] = rx, ry, rz
+    out[P_ROUGH] = np.nan
+    if n < 3.0:              # no plane, no normal: every eigen feature is NaN (registry rule)
+        out[P_L1] = out[P_L2] = out[P_L3] = out[P_NX] = out[P_NY] = out[P_NZ] = np.nan
+        return
+    mx, my, mz = acc[1] / n, acc[2] / n, acc[3] / n
+    l1, l2, l3, ex, ey, ez = eig3(acc[4] / n - mx * mx, acc[5] / n - mx * my, acc[6] / n - mx * mz,
+                                  acc[7] / n - my * my, acc[8] / n - my * mz, acc[9] / n - mz * mz)
+    out[P_L1], out[P_L2], out[P_L3] = max(l1, 0.0), max(l2, 0.0), max(l3, 0.0)
+    out[P_NX], out[P_NY], out[P_NZ] = ex, ey, ez
+    if rough and n >= 4.0:   # the plane of the neighbours without the point (offset 0) itself
+        m = n - 1.0
+        mx, my, mz = acc[1] / m, acc[2] / m, acc[3] / m
+        f1, _, _, fx, fy, fz = eig3(acc[4] / m - mx * mx, acc[5] / m - mx * my, acc[6] / m - mx * mz,
+                                    acc[7] / m - my * my, acc[8] / m - my * mz, acc[9] / m - mz * mz)
+        if f1 > 0.0:         # else the other points coincide: no plane
+            out[P_ROUGH] = abs(mx * fx + my * fy + mz * fz)
+
+
+_FAST = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+_FAR = 1e300   # farther than any offset: "outside" for the z min / max chains
+
+
+# --- gathering neighbours -------------------------------------------------------------------
+#
+# A gather visits the columns whose footprint meets the sphere and, in each, the z-slice the
+# sphere can reach (all of it when the column's whole z range is reachable), and keeps the
+# points inside: buf (4, cap) gets rows dx, dy, dz, d2 of the offsets from the query point.
+
+@nb.njit(**_FAST)
+def _keep_slice(xs, ys, zs, lo, hi, px, py, pz, r2, buf, at):
+    """Append the sorted points lo..hi-1 within sqrt(r2) of p to buf from column ``at``.
+
+    Stores every point and advances only past those inside (no branch); the loop runs over
+    views from index 0 so that numba drops its wrap-around checks. Returns the new count,
+    which may exceed buf's width (then the tail was not stored).
+    """
+    xv, yv, zv = xs[lo:hi], ys[lo:hi], zs[lo:hi]
+    bx, by, bz, bd = buf[0], buf[1], buf[2], buf[3]
+    last = buf.shape[1] - 1
+    c = at
+    for j in range(xv.size):
+        dx, dy, dz = xv[j] - px, yv[j] - py, zv[j] - pz
+        d2 = dx * dx + dy * dy + dz * dz
+        slot = min(c, last)
+        bx[slot], by[slot], bz[slot], bd[slot] = dx, dy, dz, d2
+        c += d2 <= r2
+    return c
+
+
+@nb.njit(**_JIT)
+def _slice_of(zs, a, b, pz, dzr):
+    """The part lo..hi-1 of column a..b-1 (ascending z) with |z - pz| <= dzr."""
+    if zs[a] >= pz - dzr and zs[b - 1] <= pz + dzr:
+        return a, b
+    lo = _lower_bound(zs, a, b, pz - dzr)
+    return lo, _upper_bound(zs, lo, b, pz + dzr)
+
+
+@nb.njit(**_JIT)
+def _gather(i, xs, ys, zs, start, nx, ny, h, rho, buf):
+    """Point i's neighbours within rho (itself included) into buf; returns their number
+    (more than buf's width: buf too small, nothing usable stored)."""
+    px, py, pz = xs[i], ys[i], zs[i]
+    r2 = rho * rho
+    cnt = 0
+    cx0 = max(int(math.floor((px - rho) / h)), 0)
+    cx1 = min(int(math.floor((px + rho) / h)), nx - 1)
+    cy0 = max(int(math.floor((py - rho) / h)), 0)
+    cy1 = min(int(math.floor((py + rho) / h)), ny - 1)
+    for cy in range(cy0, cy1 + 1):
+        gy = _gap(py, cy * h, h)
+        for cx in range(cx0, cx1 + 1):
+            gx = _gap(px, cx * h, h)
+            g2 = gx * gx + gy * gy
+            if g2 > r2:
+                continue
+            col = cy * nx + cx
+            a, b = start[col], start[col + 1]
+            if a == b:
+                continue
+            lo, hi = _slice_of(zs, a, b, pz, math.sqrt(r2 - g2))
+            cnt = _keep_slice(xs, ys, zs, lo, hi, px, py, pz, r2, buf, cnt)
+    return cnt
+
+
+@nb.njit(**_JIT)
+def _gather_all(i, xs, ys, zs, start, nx, ny, h, rho, buf):
+    """``_gather`` that widens buf until the neighbours fit. Returns (count, buf)."""
+    while True:
+        cnt = _gather(i, xs, ys, zs, start, nx, ny, h, rho, buf)
+        if cnt < buf.shape[1]:
+            return cnt, buf
+        buf = np.empty((4, 2 * cnt + 1))
+
+
+# --- moments ---------------------------------------------------------------------------------
+
+@nb.njit(**_FAST)
+def _sums(buf, cnt, cut2, acc):
+    """n, S1, S2 of the buffered offsets with d2 <= cut2 into acc[:10] (vectorised pass)."""
+    bx, by, bz, bd = buf[0], buf[1], buf[2], buf[3]
+    n = sx = sy = sz = sxx = sxy = sxz = syy = syz = szz = 0.0
+    for j in range(cnt):
+        w = 1.0 if bd[j] <= cut2 else 0.0
+        x, y, z = bx[j] * w, by[j] * w, bz[j] * w
+        n += w
+        sx += x
+        sy += y
+        sz += z
+        sxx += x * x
+        sxy += x * y
+        sxz += x * z
+        syy += y * y
+        syz += y * z
+        szz += z * z
+    acc[0], acc[1], acc[2], acc[3] = n, sx, sy, sz
+    acc[4], acc[5], acc[6], acc[7], acc[8], acc[9] = sxx, sxy, sxz, syy, syz, szz
+
+
+@nb.njit(**_FAST)
+def _zrange(buf, cnt, cut2, acc):
+    """z min, z max of the buffered offsets with d2 <= cut2 into acc[10:12].
+
+    Four independent min / max chains (LLVM does not vectorise these reductions; one chain
+    would wait on every compare).
+    """
+    bz, bd = buf[2], buf[3]
+    lo0 = lo1 = lo2 = lo3 = _FAR
+    hi0 = hi1 = hi2 = hi3 = -_FAR
+    for q in range(cnt >> 2):
+        j = 4 * q
+        p0 = 0.0 if bd[j] <= cut2 else _FAR
+        p1 = 0.0 if bd[j + 1] <= cut2 else _FAR
+        p2 = 0.0 if bd[j + 2] <= cut2 else _FAR
+        p3 = 0.0 if bd[j + 3] <= cut2 else _FAR
+        lo0, hi0 = min(lo0, bz[j] + p0), max(hi0, bz[j] - p0)
+        lo1, hi1 = min(lo1, bz[j + 1] + p1), max(hi1, bz[j + 1] - p1)
+        lo2, hi2 = min(lo2, bz[j + 2] + p2), max(hi2, bz[j + 2] - p2)
+        lo3, hi3 = min(lo3, bz[j + 3] + p3), max(hi3, bz[j + 3] - p3)
+    for j in range(cnt & ~3, cnt):
+        p0 = 0.0 if bd[j] <= cut2 else _FAR
+        lo0, hi0 = min(lo0, bz[j] + p0), max(hi0, bz[j] - p0)
+    acc[10] = min(min(lo0, lo1), min(lo2, lo3))
+    acc[11] = max(max(hi0, hi1), max(hi2, hi3))
+
+
+@nb.njit(**_JIT)
+def _moments(buf, cnt, cut2, zrange, acc):
+    """Moments of the buffered offsets with d2 <= cut2 (z range only if asked; else NaN)."""
+    _sums(buf, cnt, cut2, acc)
+    if zrange:
+        _zrange(buf, cnt, cut2, acc)
+    else:
+        acc[10] = acc[11] = np.nan
+
+
+# --- radius kernel: all radii from one search ------------------------------------------------
+
+@nb.njit(**_FAST)
+def _slice_sums(xs, ys, zs, lo, hi, px, py, pz, cut2, acc):
+    """Add n, S1, S2 of sorted points lo..hi-1 within sqrt(cut2) of p to acc[:10]."""
+    xv, yv, zv = xs[lo:hi], ys[lo:hi], zs[lo:hi]
+    n = sx = sy = sz = sxx = sxy = sxz = syy = syz = szz = 0.0
+    for j in range(xv.size):
+        dx, dy, dz = xv[j] - px, yv[j] - py, zv[j] - pz
+        w = 1.0 if dx * dx + dy * dy + dz * dz <= cut2 else 0.0
+        x, y, z = dx * w, dy * w, dz * w
+        n += w
+        sx += x
+        sy += y
+        sz += z
+        sxx += x * x
+        sxy += x * y
+        sxz += x * z
+        syy += y * y
+        syz += y * z
+        szz += z * z
+    acc[0] += n
+    acc[1] += sx
+    acc[2] += sy
+    acc[3] += sz
+    acc[4] += sxx
+    acc[5] += sxy
+    acc[6] += sxz
+    acc[7] += syy
+    acc[8] += syz
+    acc[9] += szz
+
+
+@nb.njit(**_JIT)
+def _slice_zrange(xs, ys, zs, lo, hi, px, py, pz, cut2, acc):
+    """Widen acc[10:12] (z offsets, starting at the point's own 0) to the lowest / highest
+    points of the z-sorted slice lo..hi-1 within sqrt(cut2) of p.
+
+    Scans in from each end, and only where the slice's end could beat the current extreme.
+    """
+    if zs[lo] - pz < acc[10]:
+        j = lo
+        while j < hi and (xs[j] - px) ** 2 + (ys[j] - py) ** 2 + (zs[j] - pz) ** 2 > cut2:
+            j += 1
+        if j < hi:
+            acc[10] = min(acc[10], zs[j] - pz)
+    if zs[hi - 1] - pz > acc[11]:
+        j = hi - 1
+        while j >= lo and (xs[j] - px) ** 2 + (ys[j] - py) ** 2 + (zs[j] - pz) ** 2 > cut2:
+            j -= 1
+        if j >= lo:
+            acc[11] = max(acc[11], zs[j] - pz)
+
+
+@nb.njit(**_JIT)
+def _direct_moments(i, xs, ys, zs, start, nx, ny, h, r2, zrange, acc):
+    """Moments of point i's spheres (radii^2 r2, ascending) straight from the sorted columns.
+
+    For dense clouds: no candidate buffer, one vectorised masked pass per slice and radius.
+    """
+    px, py, pz = xs[i], ys[i], zs[i]
+    ns = r2.size
+    for s in range(ns):
+        acc[s, :] = 0.0      # z min / max start at the point itself (offset 0)
+    rho = math.sqrt(r2[ns - 1])
+    cx0 = max(int(math.floor((px - rho) / h)), 0)
+    cx1 = min(int(math.floor((px + rho) / h)), nx - 1)
+    cy0 = max(int(math.floor((py - rho) / h)), 0)
+    cy1 = min(int(math.floor((py + rho) / h)), ny - 1)
+    for cy in range(cy0, cy1 + 1):
+        gy = _gap(py, cy * h, h)
+        for cx in range(cx0, cx1 + 1):
+            gx = _gap(px, cx * h, h)
+            g2 = gx * gx + gy * gy
+            if g2 > r2[ns - 1]:
+                continue
+            col = cy * nx + cx
+            a, b = start[col], start[col + 1]
+            if a == b:
+                continue
+            lo, hi = _slice_of(zs, a, b, pz, math.sqrt(r2[ns - 1] - g2))
+            for s in range(ns):
+                if g2 <= r2[s] and hi > lo:
+                    _slice_sums(xs, ys, zs, lo, hi, px, py, pz, r2[s], acc[s])
+                    if zrange:
+                        _slice_zrange(xs, ys, zs, lo, hi, px, py, pz, r2[s], acc[s])
+
+
+@nb.njit(parallel=True, **_JIT)
+def radius_primitives(xs, ys, zs, start, nx, ny, h, radii, qpos, origin, rough, zrange, direct,
+                      out):
+    """P for the sorted points ``qpos`` at every radius (ascending): out (len(qpos), S, NP).
+
+    ``direct``: accumulate straight from the columns (dense clouds) instead of through a
+    buffer of the neighbours, one masked pass per radius (sparse clouds, where column slices
+    hold a few points each).
+    """
+    ns = radii.size
+    r2 = radii * radii
+    block = 64
+    for b in nb.prange((qpos.size + block - 1) // block):
+        buf = np.empty((4, 1024))
+        acc = np.empty((ns, 12))
+        for t in range(b * block, min((b + 1) * block, qpos.size)):
+            i = qpos[t]
+            if direct:
+                _direct_moments(i, xs, ys, zs, start, nx, ny, h, r2, zrange, acc)
+            else:
+                cnt, buf = _gather_all(i, xs, ys, zs, start, nx, ny, h, radii[ns - 1], buf)
+                for s in range(ns):
+                    _moments(buf, cnt, r2[s], zrange, acc[s])
+            rx, ry, rz = xs[i] - origin[0], ys[i] - origin[1], zs[i] - origin[2]
+            for s in range(ns):
+                if not zrange:
+                    acc[s, 10] = acc[s, 11] = np.nan
+                _finish(acc[s], radii[s], rx, ry, rz, rough, out[t, s])
+
+
+# --- nearest kernel: k nearest within d, or at least m ---------------------------------------
+
+@nb.njit(**_JIT)
+def _kth_smallest(v, n, k):
+    """The k-th smallest (1-based) of v[:n]; reorders v[:n] (Wirth's selection)."""
+    lo, hi, t = 0, n - 1, k - 1
+    while lo < hi:
+        x = v[t]
+        i, j = lo, hi
+        while True:
+            while v[i] < x:
+                i += 1
+            while x < v[j]:
+                j -= 1
+            if i <= j:
+                v[i], v[j] = v[j], v[i]
+                i += 1
+                j -= 1
+            if i > j:
+                break
+        if j < t:
+            lo = i
+        if t < i:
+            hi = j
+    return v[t]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
+def _count_within(buf, cnt, cut2):
+    c = 0
+    for j in range(cnt):
+        c += buf[3, j] <= cut2
+    return c
+
+
+@nb.njit(**_JIT)
+def _moments_first(buf, cnt, cut2, limit, acc):
+    """Moments of the buffered offsets with d2 < cut2, then of those at cut2 while fewer than
+    limit (kNN with ties at the k-th distance: exactly k, in the grid's order)."""
+    acc[:10] = 0.0
+    acc[10], acc[11] = np.inf, -np.inf
+    taken = 0
+    for sweep in range(2):
+        for j in range(cnt):
+            d2 = buf[3, j]
+            if (d2 < cut2) if sweep == 0 else (d2 == cut2 and taken < limit):
+                dx, dy, dz = buf[0, j], buf[1, j], buf[2, j]
+                acc[0] += 1.0
+                acc[1] += dx
+                acc[2] += dy
+                acc[3] += dz
+                acc[4] += dx * dx
+                acc[5] += dx * dy
+                acc[6] += dx * dz
+                acc[7] += dy * dy
+                acc[8] += dy * dz
+                acc[9] += dz * dz
+                acc[10] = min(acc[10], dz)
+                acc[11] = max(acc[11], dz)
+                taken += 1
+
+
+@nb.njit(**_JIT)
+def _gather_enough(i, xs, ys, zs, start, nx, ny, h, rho, rho_stop, need, buf):
+    """Gather within rho, growing rho (up to rho_stop) until ``need`` points lie within it.
+
+    Returns (count, rho used, buf).
+    """
+    while True:
+        cnt, buf = _gather_all(i, xs, ys, zs, start, nx, ny, h, rho, buf)
+        if cnt >= need or rho >= rho_stop:
+            return cnt, rho, buf
+        rho = min(rho_stop, rho * max(1.2, 1.1 * math.sqrt(need / max(cnt, 1))))
+
+
+@nb.njit(parallel=True, **_JIT)
+def nearest_primitives(xs, ys, zs, start, nx, ny, h, distance, k, m, span, qpos, origin, rough,
+                       zrange, out):
+    """P for ``k``-nearest-within-``distance`` (k > 0) or at-least-``m`` (m > 0) neighbourhoods.
+
+    ``span`` bounds the growth of the min-count search (the grid's diagonal). out (nq, 1, NP).
+    Support radius P_R: kNN: the k-th distance where k were found, else ``distance``; min
+    count: ``distance``, or the m-th distance where the sphere had to grow.
+    """
+    block = 64
+    for b in nb.prange((qpos.size + block - 1) // block):
+        buf = np.empty((4, 1024))
+        scratch = np.empty(1024)
+        acc = np.empty(12)
+        guess = distance
+        for t in range(b * block, min((b + 1) * block, qpos.size)):
+            i = qpos[t]
+            if k > 0:   # start from the previous point's k-th distance
+                rho0, stop, need = min(distance, 1.15 * guess), distance, k
+            else:
+                rho0, stop, need = distance, max(span, distance), m
+            cnt, rho, buf = _gather_enough(i, xs, ys, zs, start, nx, ny, h, rho0, stop, need, buf)
+            cut, support = rho * rho, distance
+            if (k > 0 and cnt >= k) or (m > 0 and rho > distance):
+                if scratch.size < cnt:
+                    scratch = np.empty(buf.shape[1])
+                scratch[:cnt] = buf[3, :cnt]
+                cut = _kth_smallest(scratch, cnt, min(need, cnt))
+                support = max(math.sqrt(cut), 0.0 if k > 0 else distance)
+            if k > 0 and cnt > k and _count_within(buf, cnt, cut) > k:
+                _moments_first(buf, cnt, cut, k, acc)   # ties at the k-th: exactly k, spatial order
+            else:
+                _moments(buf, cnt, cut, zrange, acc)    # everything within the cut
+            guess = support
+            rx, ry, rz = xs[i] - origin[0], ys[i] - origin[1], zs[i] - origin[2]
+            _finish(acc, support, rx, ry, rz, rough, out[t, 0])

@@ -1,0 +1,13 @@
+"""The manifest of one split's feature tables for one spec: which feature table goes with which tile."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _log import to_log  # noqa: E402
+
+from pcss.features.sets import write_feature_manifest  # noqa: E402
+
+log = to_log(snakemake)  # noqa: F821
+manifest = write_feature_manifest(snakemake.params.tiles, snakemake.input, snakemake.output[0])  # noqa: F821
+log.info("%d tiles", len(manifest["tiles"]))

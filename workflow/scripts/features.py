@@ -1,0 +1,17 @@
+"""Feature table of one tile for one neighbourhood spec (core points computed, buffer as neighbours)."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _log import to_log  # noqa: E402
+
+from pcss.features.tiles import tile_feature_table  # noqa: E402
+from pcss.io.parquet import read_parquet, write_feature_parquet  # noqa: E402
+
+log = to_log(snakemake)  # noqa: F821
+tile = read_parquet(snakemake.input.tile)  # noqa: F821
+table = tile_feature_table(tile, snakemake.wildcards.nbhd, snakemake.params.features,  # noqa: F821
+                           threads=snakemake.threads)  # noqa: F821
+write_feature_parquet(table, snakemake.output[0])  # noqa: F821
+log.info("%s: %d rows, %d columns", snakemake.output[0], table.num_rows, table.num_columns)  # noqa: F821
