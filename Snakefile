@@ -19,9 +19,11 @@ envvars:
 
 
 include: "workflow/rules/common.smk"
+include: "workflow/rules/resources.smk"
 include: "workflow/rules/datasets.smk"
 include: "workflow/rules/download.smk"
 include: "workflow/rules/features.smk"
+include: "workflow/rules/ranking.smk"
 
 
 # Each rule file adds its stage's outputs for this config to DEFAULT_TARGETS.

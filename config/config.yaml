@@ -25,3 +25,10 @@ features:
   synthetic_mls: [k100-d0.5]
   oakland_sample: [k100-d0.5]
 
+# Chapter 4's feature ranking, selection and subsets (schema workflow/schemas/ranking.schema.yaml):
+# scored on the training split's core points, subset tables written for every split.
+ranking:
+  threads: 2
+  datasets:
+    synthetic_mls: {subsets: synthetic_mls, score_on: [train], materialise: [train, test]}
+    oakland_sample: {subsets: oakland_sample, score_on: [train], materialise: [train, test]}

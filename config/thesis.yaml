@@ -23,3 +23,24 @@ datasets:
   toronto3d: {splits: [train, test], class_map: eight_class}
   sztaki_citymls: {splits: [train, val, test], class_map: thesis9}
   paris_carla3d: {splits: [train, test], class_map: thesis16}
+
+# Feature tables per dataset and neighbourhood spec. Chapter 4 (ranking and subsets): the 100
+# nearest points within 0.5 m on the three MLS datasets.
+features:
+  # Chapter 2: spheres of 0.5, 1, 1.5, 2 and 3 m (one neighbour search for all five)
+  dublin_city: [r0.5-1-1.5-2-3]
+  vaihingen: [r0.5-1-1.5-2-3]
+  oakland: [r0.5-1-1.5-2-3]
+  toronto3d: [k100-d0.5]
+  sztaki_citymls: [k100-d0.5]
+  paris_carla3d: [k100-d0.5]
+
+# Chapter 4's feature ranking (IG, Chi², ReliefF, RF importance), selection and subsets
+# T1..T10, S1..S5, P1..P10 (config/subsets/<dataset>.yaml; schema workflow/schemas/ranking.schema.yaml).
+# Scored on every core point of the training split; subset tables for every split.
+ranking:
+  threads: 8
+  datasets:
+    toronto3d: {subsets: toronto3d, score_on: [train], materialise: [train, test]}
+    sztaki_citymls: {subsets: sztaki_citymls, score_on: [train], materialise: [train, val, test]}
+    paris_carla3d: {subsets: paris_carla3d, score_on: [train], materialise: [train, test]}

@@ -19,7 +19,7 @@ rule synthetic_scene:
         "logs/synthetic/{dataset}.log",
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=mem_mb_for(4000),
         runtime=20,
     conda:
         "../envs/pcss.yaml"
@@ -40,7 +40,8 @@ checkpoint convert:
         "logs/convert/{dataset}/{split}.log",
     threads: 1
     resources:
-        mem_mb=3000,
+        # streaming: memory does not grow with the input (170-220 MB measured on the samples)
+        mem_mb=mem_mb_for(3000),
         runtime=60,
     conda:
         "../envs/pcss.yaml"

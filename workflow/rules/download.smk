@@ -35,8 +35,8 @@ rule extract:
         "logs/extract/{dataset}/{archive}.log",
     threads: 1
     resources:
-        mem_mb=1000,
-        runtime=120,
+        mem_mb=mem_mb_for(1000),
+        runtime=runtime_for(30, per_gb=10),
     conda:
         "../envs/pcss.yaml"
     script:

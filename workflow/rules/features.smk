@@ -25,7 +25,7 @@ rule features:
         "logs/features/{dataset}/{split}/{nbhd}/{tile}.log",
     threads: config["threads"]["features"]
     resources:
-        mem_mb=lambda wildcards, input: 1000 + 40 * input.size_mb,
+        mem_mb=mem_mb_for(1000, per_gb=40960),
         runtime=30,
     conda:
         "../envs/pcss.yaml"

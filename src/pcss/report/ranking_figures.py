@@ -50,12 +50,16 @@ def ranking_figure(ranked: Sequence[tuple[str, float]], selected: Iterable[str] 
 
 
 def save_figure(fig, path: str | Path, formats: Sequence[str] = ("png", "svg"), dpi: int = 150) -> list[Path]:
-    """Write `fig` as path.<format> for each format, each atomically."""
+    """Write `fig` as path.<format> for each format, each atomically and reproducibly (no date,
+    fixed SVG ids), so equal inputs give byte-identical files on any machine."""
+    import matplotlib
+
     written = []
     for fmt in formats:
         target = Path(path).with_suffix("." + fmt)
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=dpi)
+        meta = {"Date": None} if fmt in ("svg", "pdf") else None
+        with atomic_path(target) as tmp, matplotlib.rc_context({"svg.hashsalt": "pcss"}):
+            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
         written.append(target)
     return written
 

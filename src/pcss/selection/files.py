@@ -118,14 +118,18 @@ def _read(table_or_path: pa.Table | str | Path, columns: Sequence[str], what: st
 
 def subset_table(subset: ResolvedSubset | Sequence[str], cloud: pa.Table | str | Path,
                  features: pa.Table | str | Path | None, *, label: str = "class",
-                 fill_undefined: float | None = None) -> pa.Table:
+                 fill_undefined: float | None = None, keep: Sequence[str] = ()) -> pa.Table:
     """The per-point input of one subset: its columns from the cloud tile and the feature table,
     then `label`, row-aligned with both (no point is dropped; undefined features stay NaN unless
-    `fill_undefined` is given). The cloud's metadata (offset, class names) is kept, with the
-    subset's name and columns added."""
+    `fill_undefined` is given), then those `keep` columns of the cloud that it has (e.g. a
+    tile's ``core`` flag, so a reader can tell core points from buffer). The cloud's metadata
+    (offset, class names) is kept, with the subset's name and columns added."""
     if not isinstance(subset, ResolvedSubset):
         subset = _split_columns(subset, features)
-    cloud_table, cloud_src = _read(cloud, [*subset.cloud_columns, label], "cloud tile")
+    wanted = [*subset.cloud_columns, label]
+    extra = [c for c in keep if c not in wanted and c not in subset.feature_columns
+             and c in _column_names(cloud)]
+    cloud_table, cloud_src = _read(cloud, [*wanted, *extra], "cloud tile")
     parts = {c: cloud_table.column(c) for c in subset.cloud_columns}
     if subset.feature_columns:
         if features is None:
@@ -137,10 +141,21 @@ def subset_table(subset: ResolvedSubset | Sequence[str], cloud: pa.Table | str |
         for c in subset.feature_columns:
             parts[c] = _feature_column(feat_table.column(c), fill_undefined)
     parts[label] = cloud_table.column(label)
+    for c in extra:
+        parts[c] = cloud_table.column(c)
     table = pa.table(parts)
     meta = {**metadata(cloud_table), "subset": subset.name, "subset_columns": list(subset.columns),
             "undefined_points": _undefined(table, subset.feature_columns)}
     return with_metadata(table, meta)
+
+
+def _column_names(table_or_path: pa.Table | str | Path) -> list[str]:
+    if isinstance(table_or_path, pa.Table):
+        return table_or_path.column_names
+    try:
+        return pq.read_schema(table_or_path).names
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise CloudFormatError(table_or_path, f"not a readable Parquet file ({exc})") from exc
 
 
 def _split_columns(columns: Sequence[str], features: Any) -> ResolvedSubset:
@@ -172,9 +187,10 @@ def _undefined(table: pa.Table, feature_columns: Sequence[str]) -> int:
 
 def materialise_subset(subset: ResolvedSubset | Sequence[str], cloud: pa.Table | str | Path,
                        features: pa.Table | str | Path | None, out: str | Path, *,
-                       label: str = "class", fill_undefined: float | None = None) -> pa.Table:
+                       label: str = "class", fill_undefined: float | None = None,
+                       keep: Sequence[str] = ()) -> pa.Table:
     """Write `subset_table(...)` to `out` (Parquet, atomically) and return it."""
-    table = subset_table(subset, cloud, features, label=label, fill_undefined=fill_undefined)
+    table = subset_table(subset, cloud, features, label=label, fill_undefined=fill_undefined, keep=keep)
     with atomic_path(out) as tmp:
         pq.write_table(table, tmp, compression="zstd")
     log.info("%s: subset %s, %d points, columns %s", out, subset_name(subset), table.num_rows,
