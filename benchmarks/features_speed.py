@@ -1,7 +1,7 @@
 """Speed and memory of pcss.features against jakteristics and pgeof, measured in one run.
 
     .venv/bin/python benchmarks/features_speed.py [--quick] [--threads 2] [--repeat 3]
-        [--only als,mls,knn,memory] [--no-reference]
+        [--repeat-reference 1] [--only als,mls,memory] [--no-reference]
 
 Cases (the same points and the same features: jakteristics' nine eigen features, which cover
 pgeof's eight selected ones; pcss's time for its whole geometric set, 14 features with
@@ -15,14 +15,17 @@ roughness and height difference, is printed too, without a target):
     track, ~900 pts/m² at the track, two facades, poles, shrubs, 5 mm noise), radii 0.5 and
     1 m together: >= 4x jakteristics. kNN k = 100 within 0.5 m: >= 2x jakteristics
     (``max_k_neighbors=100``: the first 100 found, not the nearest, so it does less than a
-    true kNN), >= 1.5x pgeof (``compute_features_selected(xyz, 0.5, 100, ...)``, its kNN path).
-(c) memory: 4M points (Autzen replicated), all five radii, in a fresh subprocess:
-    peak resident memory (``ru_maxrss``) under 2048 MB.
+    true kNN), >= 1.5x pgeof (its kNN path: ``radius_search(..., 0.5, 100)``, float32 on
+    centred coordinates, then ``compute_features`` on the neighbour lists).
+(c) memory: 4M points (Autzen replicated), all five radii and all 14 geometric features (71
+    columns), in a fresh subprocess: peak resident memory (``ru_maxrss``) under 2048 MB.
 
 pcss times are the median of ``--repeat`` runs after one warm-up (numba compilation
-excluded); reference times are the median of ``--repeat-reference`` runs (default 1).
-``--quick`` shrinks every cloud ~8x (targets still checked, but they are calibrated at 1M).
-Exit status 1 if any target is missed.
+excluded); reference times are the median of ``--repeat-reference`` runs (default 1). Every
+line also shows CPU seconds (all threads of this process): on a shared machine other jobs
+change wall times (and so the ratios) far more than CPU times; the load average is printed.
+``--quick`` shrinks every cloud ~8x (targets still checked, but they are calibrated at 1M:
+at 110k points fixed costs weigh more). Exit status 1 if any target is missed.
 """
 
 from __future__ import annotations
@@ -91,13 +94,20 @@ def mls_street(n_target: int, seed: int = 0) -> np.ndarray:
     return xyz[rng.permutation(len(xyz))]
 
 
+CPU = {}   # id of a timing -> median CPU seconds of this process (all threads)
+
+
 def timed(fn, repeat: int) -> float:
-    times = []
+    """Median wall seconds of ``repeat`` calls; the median CPU seconds go to CPU."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        t = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t)
-    return float(np.median(times))
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    wall = float(np.median(walls))
+    CPU[wall] = float(np.median(cpus))
+    return wall
 
 
 def run_pcss(xyz, spec, threads, repeat, features=SAME_FEATURES):
@@ -141,14 +151,34 @@ def run_pgeof(xyz, radii, repeat, max_knn=100000):
     return timed(go, repeat)
 
 
+def run_pgeof_knn(xyz, k, distance, repeat):
+    """pgeof's kNN path: ``radius_search`` (its k nearest within the distance, float32, on
+    centred coordinates) and ``compute_features`` on the neighbour lists."""
+    import pgeof
+    xyz32 = np.ascontiguousarray(xyz - xyz.min(axis=0), dtype=np.float32)
+
+    def go():
+        nn, _ = pgeof.radius_search(xyz32, xyz32, distance, k)
+        valid = nn >= 0
+        ptr = np.zeros(len(nn) + 1, np.uint32)
+        np.cumsum(valid.sum(axis=1), out=ptr[1:])
+        pgeof.compute_features(xyz32, nn[valid].astype(np.uint32), ptr, 1)
+    return timed(go, repeat)
+
+
 def report(name, n, t_ours, refs, targets, results):
-    print(f"  pcss: {t_ours:8.3f} s  {n / t_ours / 1e6:7.3f} M points/s")
+    """Wall-clock ratios decide the targets; CPU seconds (all threads of this process, which
+    other jobs on a shared machine hardly change) are printed beside them."""
+    c_ours = CPU.get(t_ours, float("nan"))
+    print(f"  pcss: {t_ours:8.3f} s  {n / t_ours / 1e6:7.3f} M points/s  (cpu {c_ours:.2f} s)")
     for ref, t_ref in refs.items():
         ratio = t_ref / t_ours
         target = targets.get(ref)
         ok = target is None or ratio >= target
         mark = "" if target is None else f"  target >= {target}x {'ok' if ok else 'MISSED'}"
-        print(f"  {ref:12s} {t_ref:8.3f} s  {n / t_ref / 1e6:7.3f} M points/s  ratio {ratio:6.2f}x{mark}")
+        c_ref = CPU.get(t_ref, float("nan"))
+        print(f"  {ref:12s} {t_ref:8.3f} s  {n / t_ref / 1e6:7.3f} M points/s  ratio {ratio:6.2f}x"
+              f"{mark}  (cpu {c_ref:.2f} s, cpu ratio {c_ref / c_ours:.2f}x)")
         results.append((f"{name} vs {ref}", ratio, target, ok))
 
 
@@ -184,7 +214,7 @@ def case_mls(args, results):
     if args.reference:
         refs["jakteristics"] = run_jakteristics(xyz, (0.5,), args.threads, args.repeat_reference,
                                                 max_k=100)
-        refs["pgeof"] = run_pgeof(xyz, (0.5,), args.repeat_reference, max_knn=100)
+        refs["pgeof"] = run_pgeof_knn(xyz, 100, 0.5, args.repeat_reference)
     report("mobile k100-d0.5", len(xyz), t, refs, {"jakteristics": 2, "pgeof": 1.5}, results)
 
 
@@ -231,13 +261,14 @@ def main(argv=None) -> int:
     args.scale = 0.125 if args.quick else 1.0
     import numba
     print(f"threads {args.threads} (cores {os.cpu_count()}), numba {numba.__version__}, "
-          f"numba threading layer after first call, repeat {args.repeat}")
+          f"repeat {args.repeat} (references {args.repeat_reference}), "
+          f"load average at start {os.getloadavg()[0]:.2f}")
     results = []
     cases = {"als": case_als, "mls": case_mls, "memory": case_memory}
     for name in args.only.split(","):
         cases[name.strip()](args, results)
     missed = [r for r in results if not r[3]]
-    print("summary:")
+    print(f"summary (load average now {os.getloadavg()[0]:.2f}):")
     for name, value, target, ok in results:
         print(f"  {name:40s} {value:9.2f}  target {target}  {'ok' if ok else 'MISSED'}")
     return 1 if missed else 0

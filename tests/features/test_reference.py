@@ -159,3 +159,24 @@ def test_jakteristics_agrees_where_definitions_match(autzen_xyz, autzen_features
         gap = (lam[:, 1] - lam[:, 2]) / lam[:, 0] > 1e-3
         np.testing.assert_allclose(ours[f"verticality_{scale}"][gap], j["verticality"][ok][gap],
                                    atol=1e-4)
+
+
+def test_dense_cloud_direct_mode_matches_reference(reference):
+    """Hundreds of neighbours per point: the kernel accumulates straight from the columns."""
+    from pcss.features.compute import search_plan
+    from pcss.features.neighbourhoods import Neighbourhood
+    rng = np.random.default_rng(3)
+    ground = np.column_stack([rng.uniform(0, 4, 16000), rng.uniform(0, 4, 16000),
+                              rng.normal(0, 0.01, 16000)])
+    wall = np.column_stack([np.full(8000, 2.0) + rng.normal(0, 0.01, 8000),
+                            rng.uniform(0, 4, 8000), rng.uniform(0, 2, 8000)])
+    xyz = np.vstack([ground, wall]) + [350000.0, 5600000.0, 80.0]
+    spec = Neighbourhood.parse("r0.25-0.5")
+    assert search_plan(xyz - xyz.min(axis=0), spec)[1]       # direct mode
+    out = compute_features(xyz, spec, ALL)
+    query = np.arange(0, len(xyz), 97)
+    for radius in spec.radii:
+        ref = reference.radius(xyz, radius, query)
+        col = f"_r{radius:g}"
+        np.testing.assert_array_equal(out["neighbours" + col][query], ref["neighbours"])
+        _compare_subset(out, col, ref, query)

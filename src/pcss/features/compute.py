@@ -24,17 +24,26 @@ CHUNK = 1 << 16   # query points per chunk of primitives (5 scales: 33 MB of flo
 
 @contextlib.contextmanager
 def _threads(threads: int | None):
-    """Run numba's parallel loops on ``threads`` threads, dynamically scheduled."""
-    old_n = numba.get_num_threads()
-    old_chunk = numba.get_parallel_chunksize()
+    """Run numba's parallel loops on ``threads`` threads (default: numba's setting)."""
+    old = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-    numba.set_parallel_chunksize(1)
     try:
         yield
     finally:
-        numba.set_num_threads(old_n)
-        numba.set_parallel_chunksize(old_chunk)
+        numba.set_num_threads(old)
+
+
+@contextlib.contextmanager
+def _dynamic(chunk: int):
+    """Dynamic scheduling, ``chunk`` iterations at a time, for the loops inside (the kernels'
+    blocks of query points cost more where the cloud is denser). Elsewhere static: dynamic
+    scheduling of cheap iterations costs more than it balances."""
+    old = numba.set_parallel_chunksize(chunk)
+    try:
+        yield
+    finally:
+        numba.set_parallel_chunksize(old)
 
 
 def column_names(spec: Neighbourhood | str, features=None) -> list[str]:
@@ -75,18 +84,19 @@ def _query_indices(query_mask, n: int) -> np.ndarray:
 def search_plan(c: np.ndarray, spec: Neighbourhood) -> tuple[float, bool]:
     """Grid column width and accumulation mode for a search (tuned on 2 cores, see benchmark).
 
-    ``direct`` (accumulate straight from the columns, columns half the search distance) pays
-    where a point has hundreds of neighbours; sparser clouds bin candidates by shell through
-    a small buffer, with columns 3/4 of the distance. For kNN the search reaches about the
-    k-th distance (from the density), not d.
+    Columns are half the distance the search reaches (for kNN: about the k-th distance, from
+    the density), but no more than about 2 per point. ``direct`` (accumulate straight from
+    the columns' z-slices) pays where a point has hundreds of neighbours; sparser clouds
+    gather the neighbours row by row into a buffer first.
     """
     d = spec.distance
     per_area = _points_per_area(c, d)
     expected = per_area * math.pi * d * d      # neighbours of a point on a surface
     if spec.kind == "knn" and per_area > 0:
         d = min(d, math.sqrt(spec.count / (math.pi * per_area)))
-    direct = spec.kind == "radius" and expected > 300
-    return max((0.5 if direct or spec.kind == "knn" else 0.75) * d, 1e-6), direct
+    extent = c.max(axis=0)[:2]
+    smallest = math.sqrt(float(extent[0] + 1e-9) * float(extent[1] + 1e-9) / (2.0 * len(c)))
+    return max(0.5 * d, smallest, 1e-6), spec.kind == "radius" and expected > 300
 
 
 def _points_per_area(c: np.ndarray, cell: float) -> float:
@@ -111,39 +121,56 @@ def _columns_table(spec: Neighbourhood, nbhd: list[str], first_row: int):
     return cols
 
 
+class _Search:
+    """The sorted grid of one cloud, ready for the kernels (coordinates centred at the min)."""
+
+    def __init__(self, xyz: np.ndarray, spec: Neighbourhood, sensor_origin):
+        self.spec = spec
+        self.shift = xyz.min(axis=0)
+        c = xyz - self.shift
+        self.h, self.direct = search_plan(c, spec)
+        self.order, self.xs, self.ys, self.zs, self.start, self.nx, self.ny = \
+            kernels.build_grid(c, self.h)
+        self.span = float(np.linalg.norm(c.max(axis=0))) + self.h
+        self.origin = np.asarray(sensor_origin, np.float64) - self.shift
+        self.radii = np.asarray(spec.radii, np.float64)
+
+    def primitives(self, qpos: np.ndarray, rough: bool, zrange: bool, out: np.ndarray) -> None:
+        """Primitives of the sorted points ``qpos`` into out (len(qpos), scales, NP)."""
+        grid = (self.xs, self.ys, self.zs, self.start, self.nx, self.ny, self.h)
+        with _dynamic(16):
+            self._kernel(grid, qpos, rough, zrange, out)
+
+    def _kernel(self, grid, qpos, rough, zrange, out):
+        if self.spec.kind == "radius":
+            kernels.radius_primitives(*grid, self.radii, qpos, self.origin, rough, zrange,
+                                      self.direct, out)
+        else:
+            k = self.spec.count if self.spec.kind == "knn" else 0
+            m = self.spec.count if self.spec.kind == "min" else 0
+            kernels.nearest_primitives(*grid, self.radii[0], k, m, self.span, qpos, self.origin,
+                                       rough, zrange, out)
+
+
 def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin):
     """Counts (S, nq) int32 and features (len(nbhd) * S, nq) float32, in query order."""
-    shift = xyz.min(axis=0)
-    c = xyz - shift
-    h, direct = search_plan(c, spec)
-    order, xs, ys, zs, start, nx, ny = kernels.build_grid(c, h)
-    span = float(np.linalg.norm(c.max(axis=0))) + h
-    del c
-    qpos, perm = _query_order(order, qidx)
-    del order
+    search = _Search(xyz, spec, sensor_origin)
+    qpos, perm = _query_order(search.order, qidx)
+    search.order = None
     nq, ns = qpos.size, len(spec.scales)
     counts = np.empty((ns, nq), np.int32)
     feats = np.empty((len(nbhd) * ns, nq), np.float32)
     cols = _columns_table(spec, nbhd, 0)
-    origin = np.asarray(sensor_origin, np.float64) - shift
-    radii = np.asarray(spec.radii, np.float64)
     prim = np.empty((min(CHUNK, nq), ns, kernels.NP))
     rough, zrange = "roughness" in nbhd, "height_difference" in nbhd
     for t0 in range(0, nq, CHUNK):
         part = qpos[t0:t0 + CHUNK]
         P = prim[: part.size]
-        if spec.kind == "radius":
-            kernels.radius_primitives(xs, ys, zs, start, nx, ny, h, radii, part, origin, rough, zrange,
-                                      direct, P)
-        else:
-            k = spec.count if spec.kind == "knn" else 0
-            m = spec.count if spec.kind == "min" else 0
-            kernels.nearest_primitives(xs, ys, zs, start, nx, ny, h, radii[0], k, m, span, part,
-                                       origin, rough, zrange, P)
+        search.primitives(part, rough, zrange, P)
         counts[:, t0:t0 + part.size] = P[:, :, kernels.P_N].T
         registry.evaluate(P, cols, registry.MIN_NEIGHBOURS, feats, t0)
-    kernels.unpermute_rows(counts, perm)
-    kernels.unpermute_rows(feats, perm)
+    kernels.unpermute_rows(counts, perm, numba.get_num_threads())   # spatial -> input order
+    kernels.unpermute_rows(feats, perm, numba.get_num_threads())
     return counts, feats
 
 

@@ -167,13 +167,15 @@ def _counting_sort(keys, nkeys):
 
 @nb.njit(parallel=True, **_JIT)
 def _sort_columns_by_z(order, start, z):
-    """Within each column, reorder ``order`` by z (stable)."""
-    for c in nb.prange(start.size - 1):
-        a, b = start[c], start[c + 1]
-        if b - a > 1:
-            seg = order[a:b].copy()
-            idx = np.argsort(z[seg], kind="mergesort")
-            order[a:b] = seg[idx]
+    """Within each column, reorder ``order`` by z (stable); blocks of columns per task."""
+    ncol, block = start.size - 1, 4096
+    for g in nb.prange((ncol + block - 1) // block):
+        for c in range(g * block, min((g + 1) * block, ncol)):
+            a, b = start[c], start[c + 1]
+            if b - a > 1:
+                seg = order[a:b].copy()
+                idx = np.argsort(z[seg], kind="mergesort")
+                order[a:b] = seg[idx]
 
 
 def build_grid(c: np.ndarray, h: float):
@@ -183,26 +185,49 @@ def build_grid(c: np.ndarray, h: float):
     j, ``xs/ys/zs`` the sorted coordinates (contiguous), and column ``iy * nx + ix`` holds
     sorted points ``start[col]:start[col + 1]``, ascending in z.
     """
-    ix = np.floor(c[:, 0] / h).astype(np.int64)
-    iy = np.floor(c[:, 1] / h).astype(np.int64)
-    nx, ny = int(ix.max()) + 1, int(iy.max()) + 1
-    keys = iy * nx + ix
-    del ix, iy
-    order, start = _counting_sort(keys, nx * ny)
-    del keys
+    top = c.max(axis=0)
+    nx, ny = int(math.floor(top[0] / h)) + 1, int(math.floor(top[1] / h)) + 1
+    order, start = _counting_sort(_column_keys(c, h, nx), nx * ny)
     _sort_columns_by_z(order, start, c[:, 2])
-    xs, ys, zs = (np.ascontiguousarray(c[order, j]) for j in range(3))
+    xs, ys, zs = _gather_sorted(c, order)
     return order, xs, ys, zs, start, nx, ny
 
 
 @nb.njit(parallel=True, **_JIT)
-def unpermute_rows(rows, perm):
-    """In place, for each row: the value at column t moves to column perm[t]."""
-    for r in nb.prange(rows.shape[0]):
-        tmp = rows[r].copy()
-        row = rows[r]
+def _column_keys(c, h, nx):
+    keys = np.empty(c.shape[0], np.int64)
+    for i in nb.prange(c.shape[0]):
+        keys[i] = int(math.floor(c[i, 1] / h)) * nx + int(math.floor(c[i, 0] / h))
+    return keys
+
+
+@nb.njit(parallel=True, **_JIT)
+def _gather_sorted(c, order):
+    xs, ys, zs = np.empty(order.size), np.empty(order.size), np.empty(order.size)
+    for j in nb.prange(order.size):
+        i = order[j]
+        xs[j], ys[j], zs[j] = c[i, 0], c[i, 1], c[i, 2]
+    return xs, ys, zs
+
+
+@nb.njit(parallel=True, **_JIT)
+def _unpermute_group(rows, perm, first, tmp):
+    for g in nb.prange(min(tmp.shape[0], rows.shape[0] - first)):
+        row, buf = rows[first + g], tmp[g]
+        buf[:] = row
         for t in range(perm.size):
-            row[perm[t]] = tmp[t]
+            row[perm[t]] = buf[t]
+
+
+def unpermute_rows(rows: np.ndarray, perm: np.ndarray, threads: int) -> None:
+    """In place, for each row: the value at column t moves to column perm[t].
+
+    Rows go ``threads`` at a time through one preallocated buffer per thread (allocating a
+    copy per row fragments the heap: up to hundreds of MB more peak memory).
+    """
+    tmp = np.empty((max(1, threads), rows.shape[1]), rows.dtype)
+    for first in range(0, rows.shape[0], tmp.shape[0]):
+        _unpermute_group(rows, perm, first, tmp)
 
 
 @nb.njit(**_INLINE)
@@ -337,6 +362,27 @@ def _gather(i, xs, ys, zs, start, nx, ny, h, rho, buf):
 
 
 @nb.njit(**_JIT)
+def _gather_rows(i, xs, ys, zs, start, nx, ny, h, rho, buf):
+    """Like ``_gather``, for sparse clouds: per row of columns, the columns under the sphere's
+    chord are one contiguous run of sorted points, visited whole (no z search per column)."""
+    px, py, pz = xs[i], ys[i], zs[i]
+    r2 = rho * rho
+    cnt = 0
+    cy0 = max(int(math.floor((py - rho) / h)), 0)
+    cy1 = min(int(math.floor((py + rho) / h)), ny - 1)
+    for cy in range(cy0, cy1 + 1):
+        gy = _gap(py, cy * h, h)
+        chord = math.sqrt(max(r2 - gy * gy, 0.0))
+        cx0 = max(int(math.floor((px - chord) / h)), 0)
+        cx1 = min(int(math.floor((px + chord) / h)), nx - 1)
+        if cx1 >= cx0:
+            row = cy * nx
+            cnt = _keep_slice(xs, ys, zs, start[row + cx0], start[row + cx1 + 1], px, py, pz, r2,
+                              buf, cnt)
+    return cnt
+
+
+@nb.njit(**_JIT)
 def _gather_all(i, xs, ys, zs, start, nx, ny, h, rho, buf):
     """``_gather`` that widens buf until the neighbours fit. Returns (count, buf)."""
     while True:
@@ -465,13 +511,20 @@ def _slice_zrange(xs, ys, zs, lo, hi, px, py, pz, cut2, acc):
 def _direct_moments(i, xs, ys, zs, start, nx, ny, h, r2, zrange, acc):
     """Moments of point i's spheres (radii^2 r2, ascending) straight from the sorted columns.
 
-    For dense clouds: no candidate buffer, one vectorised masked pass per slice and radius.
+    For dense clouds: no buffer, one vectorised masked pass per slice and radius. The z range
+    starts from the point's own column (which usually holds the extremes), so that the other
+    columns are scanned only where their slice's end could still beat it.
     """
     px, py, pz = xs[i], ys[i], zs[i]
     ns = r2.size
     for s in range(ns):
         acc[s, :] = 0.0      # z min / max start at the point itself (offset 0)
     rho = math.sqrt(r2[ns - 1])
+    own = int(math.floor(py / h)) * nx + int(math.floor(px / h))
+    if zrange:
+        lo, hi = _slice_of(zs, start[own], start[own + 1], pz, rho)
+        for s in range(ns):
+            _slice_zrange(xs, ys, zs, lo, hi, px, py, pz, r2[s], acc[s])
     cx0 = max(int(math.floor((px - rho) / h)), 0)
     cx1 = min(int(math.floor((px + rho) / h)), nx - 1)
     cy0 = max(int(math.floor((py - rho) / h)), 0)
@@ -488,10 +541,12 @@ def _direct_moments(i, xs, ys, zs, start, nx, ny, h, r2, zrange, acc):
             if a == b:
                 continue
             lo, hi = _slice_of(zs, a, b, pz, math.sqrt(r2[ns - 1] - g2))
+            if hi == lo:
+                continue
             for s in range(ns):
-                if g2 <= r2[s] and hi > lo:
+                if g2 <= r2[s]:
                     _slice_sums(xs, ys, zs, lo, hi, px, py, pz, r2[s], acc[s])
-                    if zrange:
+                    if zrange and col != own:
                         _slice_zrange(xs, ys, zs, lo, hi, px, py, pz, r2[s], acc[s])
 
 
@@ -515,7 +570,11 @@ def radius_primitives(xs, ys, zs, start, nx, ny, h, radii, qpos, origin, rough, 
             if direct:
                 _direct_moments(i, xs, ys, zs, start, nx, ny, h, r2, zrange, acc)
             else:
-                cnt, buf = _gather_all(i, xs, ys, zs, start, nx, ny, h, radii[ns - 1], buf)
+                while True:
+                    cnt = _gather_rows(i, xs, ys, zs, start, nx, ny, h, radii[ns - 1], buf)
+                    if cnt < buf.shape[1]:
+                        break
+                    buf = np.empty((4, 2 * cnt + 1))
                 for s in range(ns):
                     _moments(buf, cnt, r2[s], zrange, acc[s])
             rx, ry, rz = xs[i] - origin[0], ys[i] - origin[1], zs[i] - origin[2]

@@ -10,16 +10,23 @@ Two kinds of entries:
 - ``point`` features depend on the point alone (height, range, intensity): one column,
   no scale suffix, computed with numpy from the named inputs.
 
+A new neighbourhood feature is one ``@nb.njit(**_INLINE)`` function of ``p``, one entry in
+``FEATURES`` and one branch in ``feature_value`` (same order; ``tests/features/test_registry``
+checks it). Anything beyond the primitives needs a new primitive in ``kernels._finish``.
+
 Conventions (standard definitions, Weinmann et al. 2015 and CloudCompare):
 
-- Covariance divisor n (population; thesis eqs. 2.13, 4.4). Ratio features do not depend on
-  it; ``sum_of_eigenvalues`` and ``eigenvalue_*`` do (jakteristics divides by n - 1: multiply
-  its values by (n - 1) / n to compare).
+- Covariance divisor n (population; thesis eqs. 2.13, 4.4 - its eq. 3.4 prints n - 1). Ratio
+  features do not depend on it; ``sum_of_eigenvalues`` and ``eigenvalue_*`` do (jakteristics
+  divides by n - 1: multiply its values by (n - 1) / n to compare).
 - e_i = l_i / (l1 + l2 + l3) are the normalised eigenvalues, used by omnivariance and
   eigenentropy (the ratio features are the same with l_i or e_i).
 - The query point belongs to its own neighbourhood and counts in n.
 - Eigen-based features need n >= 3 (two points fix only a line: no plane, no normal); they
-  are also NaN where the covariance is zero (coincident points: 0 / 0).
+  are also NaN where the covariance is zero (coincident points: 0 / 0). CloudCompare asks for
+  n >= 4, jakteristics computes n = 2, pgeof returns zeros below its k_min: none is followed.
+- Where l3 is 0 up to rounding (three points, exact planes) it carries rounding noise of
+  about 1e-16 l1; omnivariance, a cube root, turns that into values of order 1e-6.
 
 Where the thesis's printed formulas differ (Atik, *Investigation of AI-based point cloud
 semantic segmentation*: Table 2.2, eqs. 3.5-3.11, 4.5-4.13):
@@ -197,7 +204,8 @@ def intensity(intensity: np.ndarray) -> np.ndarray:
 
 
 _W15 = "Weinmann et al. 2015, ISPRS J. 105:286-304, Table 1"
-_CC = "CloudCompare 2.12 'Compute geometric features' (CCCoreLib Neighbourhood::computeFeature)"
+_CC = ("CloudCompare 'Compute geometric features' (CCCoreLib Neighbourhood::computeFeature, "
+       "GeometricalAnalysisTools)")
 
 FEATURES: tuple[Feature, ...] = (
     Feature("sum_of_eigenvalues", "neighbourhood", "l1 + l2 + l3 (raw eigenvalues, divisor n)",
@@ -224,14 +232,15 @@ FEATURES: tuple[Feature, ...] = (
             "unit (metres), not normalised to the ground", "Table 2.2 (Z_i)", 1, "m",
             "Table 2.2; Chapter 3 'height'", inputs=("z", "z_offset"), fn=height),
     Feature("roughness", "neighbourhood", "distance from the point to the least-squares plane "
-            "of its neighbours, the point itself left out", _CC, 4, "m", "Table 2.2 (no formula)",
-            fn=roughness),
+            "of its neighbours, the point itself left out (as CloudCompare; needs 3 others)",
+            _CC, 4, "m", "Table 2.2 (no formula)", fn=roughness),
     Feature("normal_change_rate", "neighbourhood", "l3 / (l1 + l2 + l3): CloudCompare's normal "
             "change rate is the surface variation (same values)", _CC, EIGEN_MIN, "1",
             "Table 2.2 (no formula)", fn=normal_change_rate),
     Feature("volume_density", "neighbourhood", "n / (4/3 pi R^3), n counting the point, R the "
-            "support radius (r; kNN: the k-th distance if k were found, else d)", _CC, 1, "m^-3",
-            "Table 2.2 (no formula)", fn=volume_density),
+            "support radius (r; kNN: the k-th distance if k were found, else d; min count: "
+            "max(d, the m-th distance))", _CC, 1, "m^-3", "Table 2.2 (no formula)",
+            fn=volume_density),
     Feature("height_difference", "neighbourhood", "z_max - z_min over the neighbourhood",
             "thesis eq. 4.13", 2, "m", "eq. 4.13", fn=height_difference),
     Feature("range", "point", "|xyz - sensor origin|", "thesis section 3.4.2.2", 1, "m",
