@@ -74,6 +74,10 @@ class PointSet:
     columns: list[str]
     dropped: dict[str, int] = field(default_factory=dict)
     xyz: np.ndarray | None = None     # float64 (n, 3), when asked for (figures)
+    # Position of each point among all core points of the tiles (tile order): predictions of
+    # different supports, each with its own dropped points, line up on it (figures).
+    index: np.ndarray | None = None   # int64 (n,)
+    core_points: int | None = None    # how many core points the tiles hold in all
 
     def __len__(self) -> int:
         return int(self.y.shape[0])
@@ -125,7 +129,8 @@ def _tile_points(features, tile, columns: list[str], ignore: int, with_xyz: bool
               "undefined_features": int((~defined).sum())}
     keep = rows[defined]
     xyz = np.column_stack([tab.column(c).to_numpy()[keep] for c in "xyz"]) if with_xyz else None
-    return X[defined], y[keep], counts, xyz
+    core_index = (np.cumsum(core) - 1)[keep]
+    return X[defined], y[keep], counts, xyz, core_index, int(core.sum())
 
 
 def point_set(features: Iterable, tiles: Iterable, scale: Any,
@@ -137,18 +142,22 @@ def point_set(features: Iterable, tiles: Iterable, scale: Any,
     features, tiles = list(features), list(tiles)
     if len(features) != len(tiles) or not tiles:
         raise ValueError(f"need one feature table per tile: {len(features)} tables, {len(tiles)} tiles")
-    Xs, ys, xyzs = [], [], []
+    Xs, ys, xyzs, indices = [], [], [], []
     dropped = {"non_core": 0, "ignored": 0, "undefined_features": 0}
+    n_core = 0
     for i, (f, t) in enumerate(zip(features, tiles)):
         where = f"tile {i}" if isinstance(t, pa.Table) else str(t)
-        X, y, counts, xyz = _tile_points(f, t, columns, ignore, with_xyz, where)
+        X, y, counts, xyz, core_index, tile_core = _tile_points(f, t, columns, ignore, with_xyz, where)
         Xs.append(X)
         ys.append(y)
         xyzs.append(xyz)
+        indices.append(core_index + n_core)
+        n_core += tile_core
         for k, v in counts.items():
             dropped[k] += v
     return PointSet(np.concatenate(Xs), np.concatenate(ys), columns, dropped,
-                    np.concatenate(xyzs) if with_xyz else None)
+                    np.concatenate(xyzs) if with_xyz else None,
+                    np.concatenate(indices).astype(np.int64), n_core)
 
 
 def sample(points: PointSet, size: int | None, seed: int) -> PointSet:
@@ -157,10 +166,11 @@ def sample(points: PointSet, size: int | None, seed: int) -> PointSet:
     n = len(points)
     if size is None or size >= n:
         return PointSet(points.X, points.y, points.columns, {**points.dropped, "not_sampled": 0},
-                        points.xyz)
+                        points.xyz, points.index, points.core_points)
     if size <= 0:
         raise ConfigError(f"training sample size must be positive, got {size}")
     idx = np.sort(np.random.default_rng(seed).choice(n, size=int(size), replace=False))
     return PointSet(points.X[idx], points.y[idx], points.columns,
                     {**points.dropped, "not_sampled": n - int(size)},
-                    None if points.xyz is None else points.xyz[idx])
+                    None if points.xyz is None else points.xyz[idx],
+                    None if points.index is None else points.index[idx], points.core_points)

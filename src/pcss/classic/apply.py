@@ -1,0 +1,165 @@
+"""A saved Chapter 2 model on any cloud: compute the features it needs, predict every point.
+
+    from pcss.classic.apply import predict_cloud
+    result = predict_cloud(load_model("rf.joblib"), io.read("in.laz"), to_metres=0.3048)
+    result.codes       # LAS classification per point (or class index), uint8 / int16
+    result.predicted   # True where the model classified the point itself
+
+The features are exactly the model's: its stored neighbourhood spec(s) and feature list
+(``SavedModel.neighbourhoods`` / ``.features`` / ``.feature_columns``), computed on the whole
+cloud with coordinates scaled to metres (``to_metres``; the radii are metres). ``height`` is
+z in metres, as in training (z of the cloud times ``to_metres``, its offset added back).
+
+Points whose features are undefined at the model's support (fewer neighbours than a covariance
+needs) cannot be classified by it. ``fill="nearest"`` (default) gives them the class of the
+nearest classified point (3-D), so that every point has a class; ``fill="none"`` writes
+``undefined_code`` there. Either way ``predicted`` says which points the model classified.
+
+Output codes: ``codes="las"`` maps class index -> the LAS code stored with the model
+(``las_codes`` in its metadata: the dataset's own LAS codes, or the ASPRS codes of the class
+names; see ``pcss.classic.config.las_codes``); ``"index"`` writes the class index; ``"auto"``
+is ``las`` when the model has codes, else ``index``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from pcss.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+UNITS_TO_METRES = {"m": 1.0, "metre": 1.0, "meter": 1.0, "foot": 0.3048, "ft": 0.3048,
+                   "us_survey_foot": 1200 / 3937}
+UNCLASSIFIED = 1          # ASPRS "never classified / unclassified"
+INDEX_UNDEFINED = -1
+
+
+@dataclass
+class CloudPrediction:
+    """Per-point output of ``predict_cloud`` (row-aligned with the input cloud)."""
+
+    codes: np.ndarray            # int32: what goes into the classification column
+    class_index: np.ndarray      # int16 class id, -1 where not classified (fill="none")
+    predicted: np.ndarray        # bool: classified by the model (not filled)
+    code_kind: str               # "las" or "index"
+    class_names: list[str]
+    counts: dict[str, Any] = field(default_factory=dict)
+
+
+def unit_factor(unit: str | None = None, to_metres: float | None = None) -> float:
+    """Metres per coordinate unit from ``--to-metres`` or ``--unit`` (default: metres)."""
+    if to_metres is not None:
+        if not to_metres > 0:
+            raise ConfigError(f"--to-metres must be positive, got {to_metres}")
+        return float(to_metres)
+    if unit is None:
+        return 1.0
+    key = unit.strip().lower()
+    if key not in UNITS_TO_METRES:
+        raise ConfigError(f"unknown unit {unit!r}; known: {sorted(UNITS_TO_METRES)} "
+                          "(or give --to-metres)")
+    return UNITS_TO_METRES[key]
+
+
+def model_features(saved, xyz_m: np.ndarray, threads: int | None = None) -> np.ndarray:
+    """The model's feature matrix (float32, n x d, NaN where undefined) for points in metres."""
+    from pcss.features import compute_features
+
+    columns: dict[str, np.ndarray] = {}
+    specs = list(saved.neighbourhoods) or [None]
+    for spec in specs:
+        if spec is None:   # a model of point features only (height): no neighbourhood at all
+            from pcss.features import registry
+
+            columns.update({n: registry.BY_NAME[n].fn(xyz_m[:, 2], 0.0) for n in saved.features
+                            if n == "height"})
+            continue
+        columns.update(compute_features(xyz_m, spec, saved.features, threads=threads))
+    missing = [c for c in saved.feature_columns if c not in columns]
+    if missing:
+        raise ValueError(f"the model needs column(s) {missing} that its neighbourhoods "
+                         f"{saved.neighbourhoods} do not give")
+    return np.column_stack([np.asarray(columns[c], np.float32) for c in saved.feature_columns])
+
+
+def predict_cloud(saved, cloud: pa.Table, *, to_metres: float = 1.0, threads: int | None = None,
+                  fill: str = "nearest", codes: str = "auto",
+                  undefined_code: int | None = None) -> CloudPrediction:
+    """Classify every point of ``cloud`` (a canonical table) with ``saved`` (see module doc)."""
+    from pcss.classic.classifiers import predict
+    from pcss.classic.jobs import set_threads
+    from pcss.io import canonical
+
+    if fill not in ("nearest", "none"):
+        raise ConfigError(f"fill must be 'nearest' or 'none', got {fill!r}")
+    if codes not in ("auto", "las", "index"):
+        raise ConfigError(f"codes must be 'auto', 'las' or 'index', got {codes!r}")
+    las = saved.metadata.get("las_codes")
+    if codes == "las" and not las:
+        raise ConfigError("the model stores no LAS codes for its classes: use codes 'index'")
+    kind = "las" if (codes == "las" or (codes == "auto" and las)) else "index"
+    n = cloud.num_rows
+    if n == 0:
+        raise ValueError("the cloud has no points")
+    offset = canonical.metadata(cloud).get("offset") or [0.0, 0.0, 0.0]
+    xyz = np.column_stack([cloud.column(a).to_numpy().astype(np.float64) + float(o)
+                           for a, o in zip("xyz", offset)]) * float(to_metres)
+    X = model_features(saved, xyz, threads)
+    defined = np.isfinite(X).all(axis=1)
+    index = np.full(n, INDEX_UNDEFINED, dtype=np.int16)
+    set_threads(saved.pipeline, threads)
+    if defined.any():
+        pred, seconds = predict(saved.pipeline, X[defined], threads=threads)
+        index[defined] = pred
+    else:
+        seconds = 0.0
+        log.warning("no point has defined features at the model's support %s",
+                    saved.neighbourhoods)
+    filled = 0
+    if fill == "nearest" and defined.any() and not defined.all():
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(xyz[defined])
+        _, nearest = tree.query(xyz[~defined], k=1, workers=threads or 1)
+        index[~defined] = index[defined][nearest]
+        filled = int((~defined).sum())
+    # int32: the canonical dtype of a class column (pcss.io.canonical)
+    if kind == "las":
+        lut = np.asarray(las, dtype=np.int64)
+        undefined = UNCLASSIFIED if undefined_code is None else int(undefined_code)
+        out = np.where(index >= 0, lut[np.clip(index, 0, len(lut) - 1)], undefined).astype(np.int32)
+    else:
+        undefined = INDEX_UNDEFINED if undefined_code is None else int(undefined_code)
+        out = np.where(index >= 0, index, undefined).astype(np.int32)
+    counts = {"points": n, "predicted": int(defined.sum()), "filled_nearest": filled,
+              "unclassified": int((index < 0).sum()), "predict_seconds": seconds}
+    return CloudPrediction(out, index, defined, kind, list(saved.class_names), counts)
+
+
+def with_prediction(cloud: pa.Table, result: CloudPrediction, column: str = "class",
+                    las: bool = False) -> pa.Table:
+    """The cloud with the prediction column (and ``predicted``: 1 = by the model, 0 = filled).
+
+    For LAS output (``las=True``) an existing column of that name is replaced and class
+    indices that do not fit a LAS classification (negative) are refused.
+    """
+    from pcss.io import canonical
+
+    values = result.codes
+    if las and values.size and (values.min() < 0 or values.max() > 255):
+        raise ValueError("codes outside 0..255 cannot be a LAS classification (unclassified "
+                         "points with class indices): pass undefined_code in 0..255")
+    meta = canonical.metadata(cloud)
+    names = [c for c in cloud.column_names if c not in (column, "predicted")]
+    table = cloud.select(names)
+    table = table.append_column(column, pa.array(values))
+    table = table.append_column("predicted", pa.array(result.predicted.astype(np.uint8)))
+    meta = {**meta, "class_names": result.class_names, "prediction": {
+        "column": column, "codes": result.code_kind, **result.counts}}
+    return canonical.with_metadata(table, meta)

@@ -1,0 +1,100 @@
+"""``pcss predict MODEL IN OUT``: label a cloud with a trained Chapter 2 model.
+
+    pcss predict results/models/autzen/r1.5/rf.joblib my_cloud.laz labelled.laz --unit foot
+
+Reads any cloud ``pcss.io.read`` reads (LAS/LAZ, PLY, text, Parquet tiles...), computes exactly
+the features the model was trained on (its neighbourhood and feature list, stored in the model
+file), predicts every point and writes OUT:
+
+- LAS/LAZ: the input's points and fields, the LAS classification set from the prediction
+  (the LAS codes stored with the model, e.g. building 6 / vegetation 5 / ground 2; the class
+  index with ``--codes index``), an extra-bytes field ``predicted`` (1 = classified by the
+  model, 0 = filled from the nearest classified point because its features were undefined) and
+  the input's own classification kept as the extra-bytes field ``label``;
+- Parquet / PLY: the same columns, the prediction under ``--column`` (default ``class``).
+
+Coordinates are taken as metres unless ``--unit`` or ``--to-metres`` says otherwise (the
+model's radii are metres; Autzen's file is in feet: ``--unit foot``). Model files are pickles:
+load only models you made or trust.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from pcss.errors import ConfigError
+
+
+def add_predict_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``predict`` on a subparsers object; the parsed args' ``run`` is :func:`run_predict`."""
+    from pcss import io
+    from pcss.classic.apply import UNITS_TO_METRES
+
+    p = subparsers.add_parser("predict", help="label a cloud with a trained classic model (Chapter 2)",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("model", help="model file (.joblib) written by the workflow's train rule")
+    p.add_argument("input", help="cloud to label")
+    p.add_argument("output", help="labelled cloud (.las/.laz, .parquet, .ply)")
+    p.add_argument("--format", choices=sorted(io.FORMATS), help="input format (default: from the extension)")
+    p.add_argument("--unit", choices=sorted(UNITS_TO_METRES),
+                   help="unit of the input coordinates (default metres)")
+    p.add_argument("--to-metres", type=float, metavar="F", help="metres per coordinate unit (overrides --unit)")
+    p.add_argument("--column", default="class", help="name of the prediction column (Parquet / PLY; "
+                   "LAS output always puts it in the classification)")
+    p.add_argument("--codes", choices=("auto", "las", "index"), default="auto",
+                   help="LAS codes stored with the model, or class indices (auto: codes when stored)")
+    p.add_argument("--fill", choices=("nearest", "none"), default="nearest",
+                   help="points with undefined features: class of the nearest classified point "
+                        "(default), or --undefined-code")
+    p.add_argument("--undefined-code", type=int,
+                   help="value for unclassified points with --fill none (default 1 = ASPRS "
+                        "unclassified with LAS codes; -1 with indices, 255 in a LAS file)")
+    p.add_argument("--threads", type=int, help="threads for features and prediction (default: all cores)")
+    p.set_defaults(run=run_predict)
+    return p
+
+
+def _warn_unit(cloud, factor: float, args) -> None:
+    from pcss import io
+    from pcss.classic.apply import UNITS_TO_METRES
+
+    unit = io.metadata(cloud).get("unit")
+    if args.unit is None and args.to_metres is None and unit in UNITS_TO_METRES \
+            and UNITS_TO_METRES[unit] != factor:
+        print(f"pcss predict: note: {args.input} says its unit is {unit!r}; coordinates are "
+              f"taken as metres (pass --unit {unit} to convert)", file=sys.stderr)
+
+
+def run_predict(args: argparse.Namespace) -> None:
+    from pcss import io
+    from pcss.classic.apply import predict_cloud, unit_factor, with_prediction
+    from pcss.classic.model_io import load_model
+
+    logging.basicConfig(level=logging.WARNING)
+    try:
+        saved = load_model(args.model)
+    except (OSError, ValueError, EOFError) as exc:
+        raise ConfigError(f"{args.model}: cannot load the model ({exc})") from exc
+    factor = unit_factor(args.unit, args.to_metres)
+    cloud = io.read(args.input, args.format)
+    _warn_unit(cloud, factor, args)
+    las_out = io.infer_format(args.output) == "las"
+    undefined = args.undefined_code
+    if undefined is None and las_out and args.fill == "none" and \
+            (args.codes == "index" or not saved.metadata.get("las_codes")):
+        undefined = 255
+    result = predict_cloud(saved, cloud, to_metres=factor, threads=args.threads, fill=args.fill,
+                           codes=args.codes, undefined_code=undefined)
+    column = "class" if las_out else args.column
+    table = with_prediction(cloud, result, column, las=las_out)
+    if las_out:
+        # the input's own classification stays beside the prediction, as extra bytes
+        io.write(table, args.output, classification=column)
+    else:
+        io.write(table, args.output)
+    c = result.counts
+    print(f"{args.output}: {c['points']} points, {c['predicted']} classified by the model, "
+          f"{c['filled_nearest']} filled from the nearest, {c['unclassified']} unclassified "
+          f"({result.code_kind} codes; classes {', '.join(result.class_names)})")

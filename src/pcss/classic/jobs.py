@@ -1,0 +1,229 @@
+"""The Chapter 2 workflow steps as library calls: train one cell, evaluate it, importance.
+
+The workflow's scripts (workflow/scripts/*_classic.py) only read their inputs' paths and call
+these; everything is testable without Snakemake.
+
+- ``train_cell``: the seeded training sample of one support, a fitted pipeline saved with its
+  feature columns, class names, neighbourhood and metadata (train seconds, what was dropped and
+  why, LAS codes for ``pcss predict``), plus a small JSON of the same facts;
+- ``evaluate_cell``: a saved model on every labelled core point of a test split that has
+  defined features at its support; the metrics document (DESIGN.md) with train and test seconds
+  and the counts dropped (test and train), and the per-point predictions of the split's core
+  points (-1 where a point was not evaluated) for the top-down figures;
+- ``importance_cell``: impurity importance of a forest and permutation importance on the pooled
+  test splits.
+
+Points with undefined features at a support are dropped from that support's train and test
+sets, as the thesis does (section 2.5); ``dropped`` in the train info and the metrics says how
+many, by reason (``undefined_features``, ``ignored``, ``non_core``, ``not_sampled``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+PREDICTION_FORMAT = "pcss-core-predictions"
+
+
+def set_threads(model, threads: int | None) -> None:
+    """Set ``n_jobs`` of a fitted pipeline's estimator (when it has one) to ``threads``."""
+    est = model[-1] if hasattr(model, "steps") else model
+    if threads and "n_jobs" in est.get_params():
+        est.set_params(n_jobs=int(threads))
+
+
+def _class_counts(y: np.ndarray, class_names: Sequence[str]) -> dict[str, int]:
+    counts = np.bincount(np.asarray(y, np.int64), minlength=len(class_names))
+    return {str(n): int(c) for n, c in zip(class_names, counts)}
+
+
+def _write_json(path: str | Path, doc: Mapping[str, Any]) -> None:
+    from pcss.io.atomic import atomic_path
+    from pcss.metrics import _clean
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(_clean(doc), indent=2, allow_nan=False) + "\n")
+
+
+def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
+               params: Mapping[str, Any] | None, class_names: Sequence[str], *, model_path,
+               info_path=None, sample: int | None, seed: int, threads: int = 1,
+               feature_names: Sequence[str] | None = None, neighbourhood: str | None = None,
+               las_codes: Sequence[int] | None = None, ignore: int = -1,
+               run: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Fit ``classifier`` on the training sample of one support; save model (+ info JSON).
+
+    Returns the info dict. ValueError when no training point has defined features.
+    """
+    from pcss.classic.classifiers import build_classifier, canonical_name, fit_model
+    from pcss.classic.data import scale_name
+    from pcss.classic.experiment import training_set
+    from pcss.classic.model_io import save_model
+
+    scale = scale_name(scale)
+    run = dict(run or {})
+    train = training_set(features, tiles, scale, size=sample, seed=seed,
+                         feature_names=feature_names, ignore=ignore)
+    where = f"{run.get('dataset', 'dataset')}/{run.get('train_split', 'train')} at {scale}"
+    if len(train) == 0:
+        raise ValueError(f"{where}: no labelled core point has defined features (dropped: "
+                         f"{train.dropped}); leave this support out of the experiment's supports")
+    counts = _class_counts(train.y, class_names)
+    absent = [n for n, c in counts.items() if c == 0]
+    if absent:
+        log.warning("%s: class(es) %s have no training point; the model cannot predict them",
+                    where, absent)
+    if train.dropped.get("undefined_features"):
+        log.info("%s: %d labelled core points dropped for undefined features",
+                 where, train.dropped["undefined_features"])
+    model = build_classifier(classifier, params, threads=threads, seed=seed)
+    seconds = fit_model(model, train.X, train.y, threads=threads)
+    info = {
+        **run, "classifier": canonical_name(classifier), "scale": scale,
+        "params": dict(params or {}), "seed": seed, "sample": sample, "threads": threads,
+        "train_seconds": seconds, "train_points": len(train), "class_counts": counts,
+        "classes_without_training_points": absent, "dropped": train.dropped,
+        "feature_columns": train.columns, "class_names": list(class_names), "ignore": ignore,
+        "las_codes": None if las_codes is None else [int(c) for c in las_codes],
+        "estimator": repr(model[-1]),
+    }
+    # radius columns say their own neighbourhood (r1.5); a kNN / min-count scale needs its spec
+    save_model(model_path, model, train.columns, class_names, metadata=info,
+               neighbourhoods=None if scale.startswith("r") else neighbourhood)
+    if info_path is not None:
+        _write_json(info_path, info)
+    return info
+
+
+def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, metrics_path=None,
+                  predictions_path=None, threads: int = 1,
+                  run: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Score a saved model on one test split; write the metrics JSON and the core-point
+    predictions. Returns the metrics document."""
+    from pcss.classic.classifiers import predict
+    from pcss.classic.data import point_set
+    from pcss.classic.model_io import load_model, split_column
+    from pcss.metrics import confusion_matrix, metrics_dict, metrics_json
+
+    saved = load_model(model_path)
+    meta = saved.metadata
+    scales = [s for _, s in map(split_column, saved.feature_columns) if s]
+    scale = meta.get("scale") or (scales[0] if scales else None)
+    test = point_set(features, tiles, scale, saved.features, ignore=meta.get("ignore", -1))
+    if test.columns != saved.feature_columns:
+        raise ValueError(f"{model_path}: trained on {saved.feature_columns}, the test tables give "
+                         f"{test.columns}")
+    set_threads(saved.pipeline, threads)
+    pred, test_seconds = predict(saved.pipeline, test.X, threads=threads)
+    names = saved.class_names
+    cm = confusion_matrix(test.y, pred, len(names))
+    identity = {"dataset": meta.get("dataset"), "train_split": meta.get("train_split"),
+                "classifier": meta.get("classifier"), "scale": scale,
+                "train_points": meta.get("train_points"), "test_points": len(test), **dict(run or {})}
+    dropped = {**test.dropped, **{f"train_{k}": v for k, v in (meta.get("dropped") or {}).items()}}
+    labelled = len(test) + test.dropped.get("undefined_features", 0)
+    extra = {"defined_fraction": (len(test) / labelled) if labelled else None,
+             "model": str(model_path)}
+    config = {"classifier": meta.get("classifier"), "params": meta.get("params", {}),
+              "seed": meta.get("seed"), "sample": meta.get("sample"),
+              "neighbourhood": meta.get("neighbourhood"), "threads": threads,
+              "feature_columns": saved.feature_columns}
+    kwargs = dict(train_seconds=meta.get("train_seconds"), test_seconds=test_seconds,
+                  dropped=dropped, config=config, run=identity, extra=extra)
+    doc = (metrics_json(metrics_path, cm, names, **kwargs) if metrics_path is not None
+           else metrics_dict(cm, names, **kwargs))
+    if predictions_path is not None:
+        full = np.full(test.core_points or 0, -1, dtype=np.int16)
+        full[test.index] = pred
+        write_predictions(predictions_path, full, {**identity, "class_names": list(names)})
+    if test.dropped.get("undefined_features"):
+        log.info("%s: %d of %d labelled test points dropped for undefined features",
+                 scale, test.dropped["undefined_features"], labelled)
+    return doc
+
+
+def importance_cell(model_path, test_sets: Iterable[tuple[Sequence, Sequence]], *,
+                    permutation: bool = True, n_repeats: int = 5,
+                    sample_size: int | None = 20_000, seed: int = 0, threads: int = 1,
+                    run: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Impurity importance of a saved forest, and permutation importance on the test points of
+    every (features, tiles) test split pooled."""
+    from pcss.classic.data import point_set
+    from pcss.classic.importance import rf_importance
+    from pcss.classic.model_io import load_model
+
+    saved = load_model(model_path)
+    scale = saved.metadata.get("scale")
+    X = y = None
+    points = 0
+    if permutation:
+        sets = [point_set(f, t, scale, saved.features, ignore=saved.metadata.get("ignore", -1))
+                for f, t in test_sets]
+        X = np.concatenate([s.X for s in sets])
+        y = np.concatenate([s.y for s in sets])
+        points = int(len(y))
+    set_threads(saved.pipeline, threads)
+    doc = rf_importance(saved.pipeline, saved.feature_columns, X if points else None,
+                        y if points else None, n_repeats=n_repeats, sample_size=sample_size,
+                        seed=seed, threads=threads, scale=scale)
+    doc.update({"dataset": saved.metadata.get("dataset"),
+                "classifier": saved.metadata.get("classifier"),
+                "test_points": points, **dict(run or {})})
+    return doc
+
+
+# ---------------------------------------------------------------------- predictions on disk
+
+def write_predictions(path, predicted: np.ndarray, metadata: Mapping[str, Any]) -> Path:
+    """One column ``predicted`` (int16, class id, -1 = not evaluated) per core point of a
+    split's tiles in tile order; ``metadata`` in the file (key ``pcss``)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from pcss.io.atomic import atomic_path
+    from pcss.metrics import _clean
+
+    table = pa.table({"predicted": pa.array(np.asarray(predicted, np.int16))})
+    meta = {"format": PREDICTION_FORMAT, **_clean(dict(metadata))}
+    table = table.replace_schema_metadata({"pcss": json.dumps(meta)})
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
+    return path
+
+
+def read_predictions(path) -> tuple[np.ndarray, dict[str, Any]]:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    meta = json.loads((table.schema.metadata or {}).get(b"pcss", b"{}"))
+    if meta.get("format") != PREDICTION_FORMAT:
+        raise ValueError(f"{path}: not a pcss predictions file")
+    return table.column("predicted").to_numpy(), meta
+
+
+def core_points(tiles: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """x, y (float64, the tiles' offset added back) and class of every core point, tile order:
+    the points that ``write_predictions`` files line up with."""
+    import pyarrow.parquet as pq
+
+    from pcss.io import canonical
+
+    xys, classes = [], []
+    for path in tiles:
+        names = set(pq.read_schema(path).names)
+        tab = pq.read_table(path, columns=[c for c in ("x", "y", "class", "core") if c in names])
+        core = tab.column("core").to_numpy().astype(bool) if "core" in names \
+            else np.ones(tab.num_rows, bool)
+        offset = canonical.metadata(tab).get("offset") or [0.0, 0.0, 0.0]
+        xys.append(np.column_stack([tab.column("x").to_numpy()[core] + float(offset[0]),
+                                    tab.column("y").to_numpy()[core] + float(offset[1])]))
+        classes.append(tab.column("class").to_numpy()[core].astype(np.int64))
+    return np.concatenate(xys), np.concatenate(classes)
