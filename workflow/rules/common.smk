@@ -3,6 +3,7 @@ import os
 from pathlib import Path
 
 from pcss.config import run_splits
+from pcss.datasets.tiling import tile_paths
 import pcss.datasets.download as acquisition
 from pcss.datasets.registry import load_dataset
 
@@ -57,3 +58,10 @@ def raw_inputs(wildcards):
 
 def class_map_name(name):
     return config["datasets"][name].get("class_map")
+
+
+def feature_tiles(wildcards):
+    """The feature tables of every tile of a split (known once its conversion has run)."""
+    tiles_dir = checkpoints.convert.get(dataset=wildcards.dataset, split=wildcards.split).output[0]
+    base = f"results/features/{wildcards.dataset}/{wildcards.split}/{wildcards.nbhd}"
+    return [f"{base}/{p.stem}.parquet" for p in tile_paths(tiles_dir)]

@@ -1,17 +1,7 @@
 # Cloud tiles → feature tables: one job per (tile, neighbourhood spec); a manifest per split and spec.
-from pcss.datasets.tiling import tile_paths
-
-
 wildcard_constraints:
     tile="[A-Za-z0-9_-]+",
     nbhd="[rkmd0-9.-]+",
-
-
-def feature_tiles(wildcards):
-    """The feature tables of every tile of a split (known once its conversion has run)."""
-    tiles_dir = checkpoints.convert.get(dataset=wildcards.dataset, split=wildcards.split).output[0]
-    base = f"results/features/{wildcards.dataset}/{wildcards.split}/{wildcards.nbhd}"
-    return [f"{base}/{p.stem}.parquet" for p in tile_paths(tiles_dir)]
 
 
 rule features:
