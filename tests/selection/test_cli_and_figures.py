@@ -13,7 +13,8 @@ import pytest
 from pcss.errors import CloudFormatError, ConfigError
 from pcss.report.ranking_figures import write_ranking_figures
 from pcss.selection import load_subsets_config, score, select_features
-from pcss.selection.cli import add_rank_parser, main
+from pcss.cli import main
+from pcss.selection.cli import add_rank_parser
 
 
 def parse(argv):

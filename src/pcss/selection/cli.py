@@ -11,7 +11,6 @@ subsets config (``--config``) or the scorers' defaults.
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
 from pathlib import Path
 
@@ -94,21 +93,3 @@ def run_rank(args: argparse.Namespace) -> None:
     first = next(iter(rankings.values()))
     print(f"{args.out}: {len(columns)} features scored by {','.join(methods)} on {first.points} points "
           f"({first.undefined} with undefined features and {first.ignored} ignored left out)", file=sys.stderr)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (the project CLI registers ``add_rank_parser`` itself)."""
-    parser = argparse.ArgumentParser(prog="pcss")
-    add_rank_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING)
-    try:
-        args.run(args)
-    except (CloudFormatError, ConfigError) as exc:
-        print(f"pcss: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
