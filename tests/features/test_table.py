@@ -19,7 +19,8 @@ def tile():
         {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
          "intensity": rng.uniform(0, 255, n).astype(np.float32),
          "class": rng.integers(0, 3, n)},
-        {"dataset": "demo", "source": "demo.las", "unit": "metre", "offset": [1000.0, 2000.0, 50.0]})
+        {"dataset": "demo", "source": "demo.las", "unit": "metre",
+         "offset": [1000.0, 2000.0, 50.0]})
 
 
 def test_feature_table_is_row_aligned_with_its_tile(tile):

@@ -47,7 +47,9 @@ def _cross_best(m00, m01, m02, m11, m12, m22):
     ax, ay, az = m01 * m12 - m02 * m11, m02 * m01 - m00 * m12, m00 * m11 - m01 * m01
     bx, by, bz = m01 * m22 - m02 * m12, m02 * m02 - m00 * m22, m00 * m12 - m01 * m02
     cx, cy, cz = m11 * m22 - m12 * m12, m12 * m02 - m01 * m22, m01 * m12 - m11 * m02
-    na, nb_, nc = ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz, cx * cx + cy * cy + cz * cz
+    na = ax * ax + ay * ay + az * az
+    nb_ = bx * bx + by * by + bz * bz
+    nc = cx * cx + cy * cy + cz * cz
     if na >= nb_ and na >= nc:
         x, y, z, n2 = ax, ay, az, na
     elif nb_ >= nc:
@@ -280,16 +282,18 @@ def _finish(acc, radius, rx, ry, rz, rough, out):
     if n < 3.0:              # no plane, no normal: every eigen feature is NaN (registry rule)
         out[P_L1] = out[P_L2] = out[P_L3] = out[P_NX] = out[P_NY] = out[P_NZ] = np.nan
         return
-    mx, my, mz = acc[1] / n, acc[2] / n, acc[3] / n
-    l1, l2, l3, ex, ey, ez = eig3(acc[4] / n - mx * mx, acc[5] / n - mx * my, acc[6] / n - mx * mz,
-                                  acc[7] / n - my * my, acc[8] / n - my * mz, acc[9] / n - mz * mz)
+    w = 1.0 / n
+    mx, my, mz = acc[1] * w, acc[2] * w, acc[3] * w
+    l1, l2, l3, ex, ey, ez = eig3(acc[4] * w - mx * mx, acc[5] * w - mx * my, acc[6] * w - mx * mz,
+                                  acc[7] * w - my * my, acc[8] * w - my * mz, acc[9] * w - mz * mz)
     out[P_L1], out[P_L2], out[P_L3] = max(l1, 0.0), max(l2, 0.0), max(l3, 0.0)
     out[P_NX], out[P_NY], out[P_NZ] = ex, ey, ez
     if rough and n >= 4.0:   # the plane of the neighbours without the point (offset 0) itself
-        m = n - 1.0
-        mx, my, mz = acc[1] / m, acc[2] / m, acc[3] / m
-        f1, _, _, fx, fy, fz = eig3(acc[4] / m - mx * mx, acc[5] / m - mx * my, acc[6] / m - mx * mz,
-                                    acc[7] / m - my * my, acc[8] / m - my * mz, acc[9] / m - mz * mz)
+        w = 1.0 / (n - 1.0)
+        mx, my, mz = acc[1] * w, acc[2] * w, acc[3] * w
+        f1, _, _, fx, fy, fz = eig3(acc[4] * w - mx * mx, acc[5] * w - mx * my,
+                                    acc[6] * w - mx * mz, acc[7] * w - my * my,
+                                    acc[8] * w - my * mz, acc[9] * w - mz * mz)
         if f1 > 0.0:         # else the other points coincide: no plane
             out[P_ROUGH] = abs(mx * fx + my * fy + mz * fz)
 
@@ -443,6 +447,22 @@ def _zrange(buf, cnt, cut2, acc):
     acc[11] = max(max(hi0, hi1), max(hi2, hi3))
 
 
+@nb.njit(**_FAST)
+def _compact(buf, cnt, cut2):
+    """Keep, in place and in order, the buffered offsets with d2 <= cut2; returns how many.
+
+    Radii go from the largest down, so a sphere's pass reads only the next larger one's
+    points (airborne: 73 + 32 + 19 + 8 + 2 of them, not 5 x 73). Stores every point and
+    advances past those kept (no branch); the write index never passes the read index.
+    """
+    bx, by, bz, bd = buf[0], buf[1], buf[2], buf[3]
+    c = 0
+    for j in range(cnt):
+        bx[c], by[c], bz[c], bd[c] = bx[j], by[j], bz[j], bd[j]
+        c += bd[j] <= cut2
+    return c
+
+
 @nb.njit(**_JIT)
 def _moments(buf, cnt, cut2, zrange, acc):
     """Moments of the buffered offsets with d2 <= cut2 (z range only if asked; else NaN)."""
@@ -575,7 +595,9 @@ def radius_primitives(xs, ys, zs, start, nx, ny, h, radii, qpos, origin, rough, 
                     if cnt < buf.shape[1]:
                         break
                     buf = np.empty((4, 2 * cnt + 1))
-                for s in range(ns):
+                for s in range(ns - 1, -1, -1):   # largest first, each on the one before's
+                    if s < ns - 1:
+                        cnt = _compact(buf, cnt, r2[s])
                     _moments(buf, cnt, r2[s], zrange, acc[s])
             rx, ry, rz = xs[i] - origin[0], ys[i] - origin[1], zs[i] - origin[2]
             for s in range(ns):

@@ -73,7 +73,8 @@ class Neighbourhood:
             if len(radii) != 1:
                 raise ValueError(f"a {self.kind} neighbourhood takes one distance, got {radii}")
             if self.count is None or int(self.count) != self.count or self.count < 1:
-                raise ValueError(f"a {self.kind} neighbourhood needs a count >= 1, got {self.count}")
+                raise ValueError(
+                    f"a {self.kind} neighbourhood needs a count >= 1, got {self.count}")
             object.__setattr__(self, "count", int(self.count))
         object.__setattr__(self, "radii", radii)
 
@@ -129,4 +130,5 @@ class Neighbourhood:
 
     def to_dict(self) -> dict:
         """Plain form for metadata."""
-        return {"spec": str(self), "kind": self.kind, "radii": list(self.radii), "count": self.count}
+        return {"spec": str(self), "kind": self.kind, "radii": list(self.radii),
+                "count": self.count}
