@@ -23,6 +23,7 @@ include: "workflow/rules/resources.smk"
 include: "workflow/rules/datasets.smk"
 include: "workflow/rules/download.smk"
 include: "workflow/rules/features.smk"
+include: "workflow/rules/ml.smk"
 include: "workflow/rules/ranking.smk"
 
 

@@ -32,3 +32,42 @@ ranking:
   datasets:
     synthetic_mls: {subsets: synthetic_mls, score_on: [train], materialise: [train, test]}
     oakland_sample: {subsets: oakland_sample, score_on: [train], materialise: [train, test]}
+
+# Chapter 2 (pcss.classic; workflow/schemas/classic.schema.yaml): the eight classifiers x the
+# five supports, demo-sized: 20,000 training points per support (the thesis: 970,000), 50 trees,
+# MLP stopped after 50 epochs. Tables 2.3-2.9 and Figures 2.6-2.16 in their demo variants go to
+# results/report/chapter2/ (synthetic test_area1 / test_area2 in the layout of Dublin City's
+# Tables 2.3 / 2.4, Autzen in Oakland3D's Table 2.6 / 2.8: pcss.report.tables.DEFAULT_SECTIONS).
+classic:
+  classifiers:
+    lda: {}
+    rf: {n_estimators: 50}
+    gnb: {}
+    lr: {}
+    mlp: {max_iter: 50}
+    dt: {}
+    svm: {}
+    knn: {}
+  experiments:
+    # The synthetic block is split along x (train, test_area1, test_area2) on terrain that
+    # rises 1.5 m per 100 m in x, so test_area2's ground lies higher than any ground in the
+    # training part. Height (the thesis's absolute z, Table 2.2) then separates the classes
+    # in training and misleads the trees there (RF, DT well below the linear models in
+    # Table 2.4's demo variant): a property of that feature, shown, not tuned away.
+    synthetic_als:
+      train: train
+      test: [test_area1, test_area2]
+      neighbourhood: r0.5-1-1.5-2-3
+      sample: 20000
+    # Autzen, the registry's spatial split (config/datasets/autzen.yaml): train on x < 636700 ft
+    # (the western 72,000 points), test on x >= 636700 ft (the eastern 38,000). R0.5 is left out
+    # as the thesis left it out on Vaihingen: at Autzen's ~2 points/m², 96% of the test points
+    # have too few neighbours within 0.5 m for their features to be defined.
+    autzen:
+      train: train
+      test: [test]
+      neighbourhood: r0.5-1-1.5-2-3
+      supports: [1, 1.5, 2, 3]
+      sample: 20000
+  # RF importance per support: impurity, and permutation on 10,000 test points, 3 shuffles each
+  importance: {n_repeats: 3, sample_size: 10000}

@@ -44,3 +44,47 @@ ranking:
     toronto3d: {subsets: toronto3d, score_on: [train], materialise: [train, test]}
     sztaki_citymls: {subsets: sztaki_citymls, score_on: [train], materialise: [train, val, test]}
     paris_carla3d: {subsets: paris_carla3d, score_on: [train], materialise: [train, test]}
+
+# Chapter 2 (pcss.classic; schema workflow/schemas/classic.schema.yaml): the eight scikit-learn
+# classifiers x the five supports x Dublin City (Area 1, Area 2), Vaihingen and Oakland3D;
+# Tables 2.3-2.9 and Figures 2.6-2.16 in results/report/chapter2/, each value beside the
+# thesis's (config/reference/). The thesis does not print its hyper-parameters ("optimized
+# parameters ... unchanged during the study", section 2.4.11): these are the registry defaults
+# (pcss.classic.classifiers), written out so that each can be changed here; a change reruns only
+# that classifier's jobs and the tables and figures that read them.
+classic:
+  classifiers:
+    lda: {solver: svd}
+    rf: {n_estimators: 100}
+    gnb: {}
+    lr: {max_iter: 1000}
+    mlp: {hidden_layer_sizes: [100], max_iter: 300}
+    dt: {}
+    svm: {loss: hinge}                          # linear SVM by SGD ("SGD" in Tables 2.3-2.6)
+    knn: {n_neighbors: 5, weights: distance}    # "weighted in inverse proportion to their distance"
+  experiments:
+    # 970,000 points drawn at random from the training area (section 2.4.1; its seed is not
+    # known: ours is the run's). Which tiles form the training area, Area 1 and Area 2 is not
+    # known either (config/datasets/dublin_city.yaml): the splits are whatever is put in
+    # raw/train, raw/test_area1 and raw/test_area2.
+    dublin_city:
+      train: train
+      test: [test_area1, test_area2]
+      neighbourhood: r0.5-1-1.5-2-3
+      sample: 970000
+    # All of the training part (736,646 points after the class reduction, Table 2.1). R0.5 is
+    # not evaluated, as in the thesis ("most of the points in the support of R0.5 did not have
+    # sufficient neighboring points", Table 2.5 prints "-").
+    vaihingen:
+      train: train
+      test: [test]
+      neighbourhood: r0.5-1-1.5-2-3
+      supports: [1, 1.5, 2, 3]
+      sample: null
+    # Trained on the training part (33,275 points, Table 2.1), tested on the testing part; the
+    # validation part is converted but not used (the thesis used "training and testing parts").
+    oakland:
+      train: train
+      test: [test]
+      neighbourhood: r0.5-1-1.5-2-3
+      sample: null

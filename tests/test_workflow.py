@@ -53,3 +53,40 @@ def test_a_typo_in_the_config_stops_the_run_naming_the_key(tmp_path):
     result = _run(["-n", "--configfile", str(bad)], tmp_path)
     assert result.returncode != 0
     assert "sede" in result.stdout + result.stderr
+
+
+CHAPTER2_TABLES = ["table_2_3_synthetic_als_test_area1", "f1_synthetic_als_test_area1",
+                   "table_2_4_synthetic_als_test_area2", "f1_synthetic_als_test_area2",
+                   "table_2_6_autzen_test", "table_2_8_autzen_test", "table_2_9",
+                   "points_synthetic_als_test_area1", "points_synthetic_als_test_area2",
+                   "points_autzen_test"]
+CHAPTER2_FIGURES = ["figure_2_6_synthetic_als_test_area1", "figure_2_7_2_8_synthetic_als_test_area2",
+                    "figure_2_10_2_11_autzen_test", "figure_2_12_synthetic_als_test_area1",
+                    "figure_2_13_synthetic_als_test_area2", "figure_2_15_autzen_test",
+                    "figure_2_16_synthetic_als", "figure_2_16_autzen"]
+
+
+@pytest.mark.slow
+def test_demo_regenerates_chapter2_tables_and_figures(demo_run):
+    report = demo_run / "results" / "report" / "chapter2"
+    for stem in CHAPTER2_TABLES:
+        for ext in ("csv", "md", "tex"):
+            assert (report / f"{stem}.{ext}").stat().st_size > 0, f"{stem}.{ext}"
+    for stem in CHAPTER2_FIGURES:
+        for ext in ("png", "svg"):
+            assert (report / f"{stem}.{ext}").stat().st_size > 0, f"{stem}.{ext}"
+    with open(report / "table_2_6_autzen_test.csv") as fh:
+        rows = {r["support"]: r for r in csv.DictReader(fh)}
+    # Autzen's run in Oakland3D's layout: the thesis's value beside ours (Table 2.6, R1.5, RF)
+    assert rows["R1.5"]["RF thesis"] == "96.68"
+    assert set(rows) >= {"R1", "R1.5", "R2", "R3"}
+    run = [float(rows[s]["RF run"]) for s in ("R1", "R1.5", "R2", "R3")]
+    assert max(run) > 80.0, run     # measured: 89-92 % (closing note of issue 4)
+
+
+@pytest.mark.slow
+def test_demo_report_holds_the_chapter2_tables(demo_run):
+    result = _run(["--report", "report.html"], demo_run)
+    assert result.returncode == 0, result.stderr[-3000:]
+    html = (demo_run / "report.html").read_text(errors="replace")
+    assert "Table 2.6 layout (demo variant)" in html

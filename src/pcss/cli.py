@@ -10,6 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from pcss import __version__, io
+from pcss.classic.cli import add_predict_parser
 from pcss.errors import CloudFormatError, ConfigError
 from pcss.features.cli import add_features_parser
 from pcss.selection.cli import add_rank_parser
@@ -55,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_features_parser(sub)
     add_rank_parser(sub)
+    add_predict_parser(sub)
     return parser
 
 

@@ -75,6 +75,9 @@ def validate_config(config: dict, where: str = "config") -> dict:
             ds.class_map(options["class_map"])
     _check_synthetic_keys(config.get("synthetic") or {}, where)
     _check_features(config, where)
+    from pcss.classic.config import check_classic
+
+    check_classic(config, where)
     return config
 
 

@@ -191,7 +191,8 @@ class ClassicPlan:
             return
         computed = set(registry.resolve(run_names))
         wanted = registry.resolve(list(self.feature_names or CHAPTER2_FEATURES))
-        missing = [n for n in wanted if n not in computed and registry.BY_NAME[n].kind != "point"]
+        # height (z) is read from the tiles when a feature table lacks it; nothing else is
+        missing = [n for n in wanted if n not in computed and n != "height"]
         if missing:
             raise ConfigError(f"{self.where}: classic/feature_names: {missing} are not computed "
                               f"by this run (feature_names: {run_names})")

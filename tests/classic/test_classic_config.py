@@ -1,0 +1,102 @@
+"""The `classic` config section: schema defaults, cross-checks naming the key, the job plan."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import yaml
+
+from pcss.classic.config import ClassicPlan, check_classic
+from pcss.config import REPO_ROOT, validate_config
+from pcss.errors import ConfigError
+
+BASE = {
+    "datasets": {"autzen": {}, "synthetic_als": {}},
+    "features": {"autzen": ["r0.5-1-1.5-2-3"], "synthetic_als": ["r0.5-1-1.5-2-3"]},
+    "classic": {
+        "classifiers": {"rf": {"n_estimators": 10}, "lda": {}},
+        "experiments": {
+            "autzen": {"train": "train", "test": ["test"], "neighbourhood": "r0.5-1-1.5-2-3",
+                       "supports": [1, "r1.5"], "sample": 1000},
+            "synthetic_als": {"train": "train", "test": ["test_area1", "test_area2"],
+                              "neighbourhood": "r0.5-1-1.5-2-3"},
+        },
+    },
+}
+
+
+def _plan(change=None) -> ClassicPlan:
+    config = copy.deepcopy(BASE)
+    if change:
+        change(config)
+    config = validate_config(config)
+    check_classic(config, "test config")
+    return ClassicPlan(config, "test config")
+
+
+def test_defaults_and_cells():
+    plan = _plan()
+    auto, synth = plan.experiments["autzen"], plan.experiments["synthetic_als"]
+    assert auto.supports == ("r1", "r1.5") and auto.sample == 1000 and auto.seed == 42
+    assert synth.supports == ("r0.5", "r1", "r1.5", "r2", "r3") and synth.sample == 970_000
+    assert auto.classifiers == ("lda", "rf")      # the thesis's order, whatever the config's
+    assert len(plan.train_cells()) == 2 * 2 + 5 * 2
+    assert len(plan.evaluate_cells()) == 2 * 2 + 2 * 5 * 2
+    assert plan.importance_cells()[:2] == [("autzen", "r1"), ("autzen", "r1.5")]
+    assert plan.params("rf") == {"n_estimators": 10} and plan.params("lda") == {}
+    assert plan.threads("rf", 4) == 4 and plan.threads("lda", 4) == 1
+
+
+def test_the_demo_and_thesis_configs_check():
+    for name in ("config.yaml", "thesis.yaml"):
+        config = validate_config(yaml.safe_load((REPO_ROOT / "config" / name).read_text()))
+        plan = ClassicPlan(config, name)
+        assert plan.experiments and plan.report_items()
+
+
+def test_report_items_follow_the_sections():
+    stems = {i.stem: i for i in _plan().report_items()}
+    assert {"table_2_6_autzen_test", "table_2_8_autzen_test", "figure_2_15_autzen_test",
+            "figure_2_10_2_11_autzen_test", "table_2_3_synthetic_als_test_area1",
+            "f1_synthetic_als_test_area1", "figure_2_12_synthetic_als_test_area1",
+            "figure_2_6_synthetic_als_test_area1", "table_2_4_synthetic_als_test_area2",
+            "figure_2_7_2_8_synthetic_als_test_area2", "figure_2_16_autzen",
+            "figure_2_16_autzen_permutation", "table_2_9", "points_autzen_test",
+            "points_synthetic_als_test_area2"} <= set(stems)
+    assert stems["table_2_6_autzen_test"].thesis == "2.6"
+    # a test area no section names gets thesis-free items
+    plan = _plan(lambda c: c["classic"].update(report={"thesis_tables": [
+        {"dataset": "autzen", "test_area": "test", "table": "2.6", "demo": True}]}))
+    stems = {i.stem for i in plan.report_items()}
+    assert {"oa_synthetic_als_test_area1", "prf_synthetic_als_test_area2", "table_2_9"} <= stems
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda c: c["classic"]["experiments"]["autzen"].update(neighbourhood="r1-2"), "features/autzen"),
+    (lambda c: c["classic"]["experiments"]["autzen"].update(supports=[5]), "supports"),
+    (lambda c: c["classic"]["experiments"]["autzen"].update(test=["val"]), "'val'"),
+    (lambda c: c["classic"]["experiments"]["autzen"].update(test=["train"]), "also a test split"),
+    (lambda c: c["classic"]["experiments"].update(oakland={"train": "train", "test": ["test"],
+                                                           "neighbourhood": "r1"}), "oakland"),
+    (lambda c: c["classic"]["classifiers"].update(rf={"n_trees": 3}), "n_trees"),
+    (lambda c: c["classic"]["classifiers"].update(rf={"n_estimators": -3}), "n_estimators"),
+    (lambda c: c["classic"]["classifiers"].update(rf={"n_jobs": 3}), "n_jobs"),
+    (lambda c: c["classic"]["experiments"]["autzen"].update(classifiers=["knn"]), "knn"),
+    (lambda c: c["classic"].update(feature_names=["planarity", "no_such_feature"]), "no_such_feature"),
+    (lambda c: c.update(feature_names=["planarity"]), "not computed"),
+])
+def test_mistakes_stop_at_start_naming_the_key(change, words):
+    with pytest.raises(ConfigError, match=words.replace("(", r"\(")):
+        _plan(change)
+
+
+@pytest.mark.parametrize("change, key", [
+    (lambda c: c["classic"].update(clasifiers={}), "clasifiers"),
+    (lambda c: c["classic"]["experiments"]["autzen"].update(samples=3), "samples"),
+    (lambda c: c["classic"]["classifiers"].update(xgboost={}), "xgboost"),
+    (lambda c: c["classic"].update(importance={"classifier": "lda"}), "lda"),
+])
+def test_schema_rejects_unknown_keys(change, key):
+    with pytest.raises(ConfigError, match=key):
+        _plan(change)
