@@ -109,6 +109,18 @@ def test_units_and_bad_options():
         unit_factor(to_metres=0)
 
 
+def test_a_damaged_or_foreign_model_file_is_named_and_nothing_is_written(scene, tmp_path):
+    out, model, _, _ = scene
+    truncated = tmp_path / "truncated.joblib"
+    truncated.write_bytes(model.read_bytes()[:300])
+    target = tmp_path / "labelled.laz"
+    with pytest.raises(ConfigError, match="truncated.joblib: not a readable model file"):
+        _predict([str(truncated), str(out / "test_area1.las"), str(target)])
+    with pytest.raises(ConfigError, match="missing.joblib: cannot load the model"):
+        _predict([str(tmp_path / "missing.joblib"), str(out / "test_area1.las"), str(target)])
+    assert not target.exists()
+
+
 def test_las_codes_from_the_class_map():
     autzen = load_dataset("autzen")
     assert las_codes(autzen, autzen.class_map()) == [6, 5, 2]

@@ -75,7 +75,9 @@ def run_predict(args: argparse.Namespace) -> None:
     logging.basicConfig(level=logging.WARNING)
     try:
         saved = load_model(args.model)
-    except (OSError, ValueError, EOFError) as exc:
+    except ValueError as exc:            # names the file already
+        raise ConfigError(str(exc)) from exc
+    except OSError as exc:
         raise ConfigError(f"{args.model}: cannot load the model ({exc})") from exc
     factor = unit_factor(args.unit, args.to_metres)
     cloud = io.read(args.input, args.format)

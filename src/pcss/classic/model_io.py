@@ -86,9 +86,15 @@ def save_model(path: str | Path, model, feature_columns: Sequence[str], class_na
 
 def load_model(path: str | Path) -> SavedModel:
     """Read a model written by ``save_model``; ValueError naming the file if it is not one."""
+    import pickle
+
     import joblib
 
-    doc = joblib.load(path)
+    try:
+        doc = joblib.load(path)
+    except (pickle.UnpicklingError, EOFError, ImportError, AttributeError, IndexError,
+            KeyError, TypeError) as exc:   # what unpickling a damaged or foreign file raises
+        raise ValueError(f"{path}: not a readable model file ({type(exc).__name__}: {exc})") from exc
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ValueError(f"{path}: not a pcss classic model file")
     if doc.get("format_version", 0) > FORMAT_VERSION:
