@@ -49,6 +49,19 @@ def test_features_on_tiles_equal_the_whole_cloud(tmp_path):
             np.testing.assert_allclose(got, values, rtol=1e-4, atol=1e-5, equal_nan=True, err_msg=name)
 
 
+def test_progress_counts_every_core_point_once(tmp_path, monkeypatch):
+    from pcss.features import compute
+
+    monkeypatch.setattr(compute, "CHUNK", 200)      # several chunks per tile
+    cloud = _cloud()
+    tile_stream([cloud], tmp_path, size=6.0, buffer=1.0)
+    tile = max((read_parquet(p) for p in tile_paths(tmp_path)), key=lambda t: t.num_rows)
+    steps: list[int] = []
+    tile_feature_table(tile, SPEC, progress=steps.append)
+    core = int(tile.column("core").to_numpy().astype(bool).sum())
+    assert len(steps) > 1 and sum(steps) == core < tile.num_rows
+
+
 def test_a_neighbourhood_wider_than_the_buffer_is_refused():
     check_buffer("r0.5-1-1.5-2-3", 3.0)
     check_buffer("k100-d0.5", 3.0)

@@ -6,9 +6,10 @@ import sys
 
 def to_log(snakemake) -> logging.Logger:
     path = snakemake.log[0] if snakemake.log else None
-    handlers = [logging.FileHandler(path, mode="w")] if path else [logging.StreamHandler()]
-    logging.basicConfig(level=logging.INFO, handlers=handlers, force=True,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     if path:
-        sys.stderr = open(path, "a", buffering=1)  # tqdm writes to stderr
+        # one stream for the log records and for stderr (tqdm's bars, warnings): two handles
+        # on the file would each write at their own offset and overwrite each other's lines
+        sys.stderr = open(path, "w", buffering=1)
+    logging.basicConfig(level=logging.INFO, handlers=[logging.StreamHandler(sys.stderr)],
+                        force=True, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     return logging.getLogger(snakemake.rule)

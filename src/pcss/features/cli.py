@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 import pyarrow as pa
+from tqdm import tqdm
 
 from pcss import io
 from pcss.errors import ConfigError
@@ -57,7 +58,10 @@ def run_features(args: argparse.Namespace) -> None:
     xyz = pa.table({c: cloud.column(c) for c in "xyz"}).to_pandas().to_numpy() * scale
     columns: dict = {}
     for spec in specs:
-        columns.update(compute_features(xyz, spec, names, threads=args.threads))
+        with tqdm(total=len(xyz), desc=f"features {spec}", unit=" points", unit_scale=True,
+                  mininterval=2, disable=None) as bar:   # disable=None: only on a terminal
+            columns.update(compute_features(xyz, spec, names, threads=args.threads,
+                                            progress=bar.update))
     if io.infer_format(args.output) == "parquet":
         from pcss.io.parquet import write_feature_parquet
 

@@ -152,7 +152,7 @@ class _Search:
                                        rough, zrange, out)
 
 
-def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin):
+def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress=None):
     """Counts (S, nq) int32 and features (len(nbhd) * S, nq) float32, in query order."""
     search = _Search(xyz, spec, sensor_origin)
     qpos, perm = _query_order(search.order, qidx)
@@ -169,6 +169,8 @@ def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin):
         search.primitives(part, rough, zrange, P)
         counts[:, t0:t0 + part.size] = P[:, :, kernels.P_N].T
         registry.evaluate(P, cols, registry.MIN_NEIGHBOURS, feats, t0)
+        if progress is not None:
+            progress(part.size)
     kernels.unpermute_rows(counts, perm, numba.get_num_threads())   # spatial -> input order
     kernels.unpermute_rows(feats, perm, numba.get_num_threads())
     return counts, feats
@@ -206,14 +208,15 @@ def _point_feature(name, xyz, qidx, inputs):
 def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
                      query_mask=None, threads: int | None = None, *,
                      sensor_origin=(0.0, 0.0, 0.0), intensity=None,
-                     z_offset: float = 0.0) -> dict[str, np.ndarray]:
+                     z_offset: float = 0.0, progress=None) -> dict[str, np.ndarray]:
     """Per-point features of ``xyz`` (N, 3) in the neighbourhood ``spec`` (or its string).
 
     ``features``: registry names (default ``registry.GEOMETRIC``). ``query_mask``: compute
     only for these points (all points still serve as neighbours); the arrays then have one
     value per masked point, in input order. ``threads``: numba threads (default: numba's).
     ``sensor_origin`` (range, normal_angle) is in the frame of ``xyz``; ``z_offset`` is added
-    to z for ``height``. Returns float32 arrays ``{feature}_{scale}`` / ``{feature}``, and
+    to z for ``height``. ``progress``: called with the number of query points finished after
+    each chunk (e.g. a tqdm bar's ``update``). Returns float32 arrays ``{feature}_{scale}`` / ``{feature}``, and
     int32 ``neighbours_{scale}``, in the order of ``column_names``.
     """
     spec = Neighbourhood.parse(spec)
@@ -225,7 +228,7 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
            if registry.BY_NAME[n].kind == "point"}
     nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
     with _threads(threads):
-        counts, feats = _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin)
+        counts, feats = _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress)
     row = 0
     for s, scale in enumerate(spec.scales):
         out[f"neighbours_{scale}"] = counts[s]
@@ -237,7 +240,7 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
 
 def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
                   threads: int | None = None, *, query_mask=None,
-                  sensor_origin=(0.0, 0.0, 0.0)) -> pa.Table:
+                  sensor_origin=(0.0, 0.0, 0.0), progress=None) -> pa.Table:
     """The feature table of a canonical cloud tile: row-aligned, float32 features, counts.
 
     Rows follow ``table`` (or ``table.filter(query_mask)`` when a mask is given). ``height`` is
@@ -253,7 +256,7 @@ def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
     intensity = table.column("intensity").to_numpy() if "intensity" in table.column_names else None
     offset = meta.get("offset") or [0.0, 0.0, 0.0]
     arrays = compute_features(xyz, spec, names, query_mask, threads, sensor_origin=sensor_origin,
-                              intensity=intensity, z_offset=float(offset[2]))
+                              intensity=intensity, z_offset=float(offset[2]), progress=progress)
     out = pa.table({k: pa.array(v) for k, v in arrays.items()})
     info = {"neighbourhood": spec.to_dict(), "features": names,
             "columns": list(arrays), "covariance_divisor": "n",

@@ -32,11 +32,12 @@ def check_buffer(spec: Neighbourhood | str, buffer: float, where: str = "") -> N
 
 
 def tile_feature_table(tile: pa.Table, spec: Neighbourhood | str, features=None,
-                       threads: int | None = None) -> pa.Table:
-    """The feature table of one tile (see module docstring)."""
+                       threads: int | None = None, progress=None) -> pa.Table:
+    """The feature table of one tile (see module docstring); ``progress`` as in
+    ``compute_features`` (counts core points)."""
     core = tile.column("core").to_numpy().astype(bool) if "core" in tile.column_names \
         else np.ones(tile.num_rows, dtype=bool)
-    computed = feature_table(tile, spec, features, threads, query_mask=core)
+    computed = feature_table(tile, spec, features, threads, query_mask=core, progress=progress)
     if core.all():
         return computed
     columns = {}
