@@ -190,41 +190,39 @@ def report(name, n, t_ours, refs, targets, results):
         results.append((f"{name} vs {ref}", ratio, target, ok))
 
 
+def compare(args, results, name, xyz, spec, references, targets):
+    """pcss on ``spec`` (the shared features, then all 14), then each reference (name ->
+    zero-argument runner, skipped with --no-reference), then the ratios against ``targets``."""
+    t, counts = run_pcss(xyz, spec, args.threads, args.repeat)
+    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
+    run_pcss_full(xyz, spec, args.threads, args.repeat)
+    refs = {ref: run() for ref, run in references.items()} if args.reference else {}
+    report(name, len(xyz), t, refs, targets, results)
+
+
 def case_als(args, results):
     xyz = autzen(args.scale * 1_000_000)
     print(f"(a) airborne: Autzen x{len(xyz) // 110000}, {len(xyz):,} points, radii {RADII}")
-    t, counts = run_pcss(xyz, "r0.5-1-1.5-2-3", args.threads, args.repeat)
-    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
-    run_pcss_full(xyz, "r0.5-1-1.5-2-3", args.threads, args.repeat)
-    refs = {}
-    if args.reference:
-        refs["jakteristics"] = run_jakteristics(xyz, RADII, args.threads, args.repeat_reference)
-        refs["pgeof"] = run_pgeof(xyz, RADII, args.repeat_reference)
-    report("airborne r0.5-1-1.5-2-3", len(xyz), t, refs, {"jakteristics": 20, "pgeof": 4}, results)
+    compare(args, results, "airborne r0.5-1-1.5-2-3", xyz, "r0.5-1-1.5-2-3", {
+        "jakteristics": lambda: run_jakteristics(xyz, RADII, args.threads, args.repeat_reference),
+        "pgeof": lambda: run_pgeof(xyz, RADII, args.repeat_reference),
+    }, {"jakteristics": 20, "pgeof": 4})
 
 
 def case_mls(args, results):
     xyz = mls_street(args.scale * 1_000_000)
     print(f"(b) mobile: synthetic street, {len(xyz):,} points, radii 0.5 and 1 m")
-    t, counts = run_pcss(xyz, "r0.5-1", args.threads, args.repeat)
-    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
-    run_pcss_full(xyz, "r0.5-1", args.threads, args.repeat)
-    refs = {}
-    if args.reference:
-        refs["jakteristics"] = run_jakteristics(xyz, (0.5, 1.0), args.threads,
-                                                args.repeat_reference)
-        refs["pgeof"] = run_pgeof(xyz, (0.5, 1.0), args.repeat_reference)
-    report("mobile r0.5-1", len(xyz), t, refs, {"jakteristics": 4}, results)
+    compare(args, results, "mobile r0.5-1", xyz, "r0.5-1", {
+        "jakteristics": lambda: run_jakteristics(xyz, (0.5, 1.0), args.threads,
+                                                 args.repeat_reference),
+        "pgeof": lambda: run_pgeof(xyz, (0.5, 1.0), args.repeat_reference),
+    }, {"jakteristics": 4})
     print(f"(b) mobile: kNN k=100 within 0.5 m, {len(xyz):,} points")
-    t, counts = run_pcss(xyz, "k100-d0.5", args.threads, args.repeat)
-    print("  mean neighbours:", {k: round(v, 1) for k, v in counts.items()})
-    run_pcss_full(xyz, "k100-d0.5", args.threads, args.repeat)
-    refs = {}
-    if args.reference:
-        refs["jakteristics"] = run_jakteristics(xyz, (0.5,), args.threads, args.repeat_reference,
-                                                max_k=100)
-        refs["pgeof"] = run_pgeof_knn(xyz, 100, 0.5, args.repeat_reference)
-    report("mobile k100-d0.5", len(xyz), t, refs, {"jakteristics": 2, "pgeof": 1.5}, results)
+    compare(args, results, "mobile k100-d0.5", xyz, "k100-d0.5", {
+        "jakteristics": lambda: run_jakteristics(xyz, (0.5,), args.threads,
+                                                 args.repeat_reference, max_k=100),
+        "pgeof": lambda: run_pgeof_knn(xyz, 100, 0.5, args.repeat_reference),
+    }, {"jakteristics": 2, "pgeof": 1.5})
 
 
 def _peak_mb() -> tuple[float, float]:

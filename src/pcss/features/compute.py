@@ -216,8 +216,8 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
     value per masked point, in input order. ``threads``: numba threads (default: numba's).
     ``sensor_origin`` (range, normal_angle) is in the frame of ``xyz``; ``z_offset`` is added
     to z for ``height``. ``progress``: called with the number of query points finished after
-    each chunk (e.g. a tqdm bar's ``update``). Returns float32 arrays ``{feature}_{scale}`` / ``{feature}``, and
-    int32 ``neighbours_{scale}``, in the order of ``column_names``.
+    each chunk (e.g. a tqdm bar's ``update``). Returns float32 arrays ``{feature}_{scale}`` /
+    ``{feature}``, and int32 ``neighbours_{scale}``, in the order of ``column_names``.
     """
     spec = Neighbourhood.parse(spec)
     names = registry.resolve(features)

@@ -31,12 +31,18 @@ def check_buffer(spec: Neighbourhood | str, buffer: float, where: str = "") -> N
                           f"raise tiling.buffer in the dataset's registry entry")
 
 
+def core_mask(tile: pa.Table) -> np.ndarray:
+    """The tile's own points (all of them for a tile without a ``core`` column)."""
+    if "core" in tile.column_names:
+        return tile.column("core").to_numpy().astype(bool)
+    return np.ones(tile.num_rows, dtype=bool)
+
+
 def tile_feature_table(tile: pa.Table, spec: Neighbourhood | str, features=None,
                        threads: int | None = None, progress=None) -> pa.Table:
     """The feature table of one tile (see module docstring); ``progress`` as in
     ``compute_features`` (counts core points)."""
-    core = tile.column("core").to_numpy().astype(bool) if "core" in tile.column_names \
-        else np.ones(tile.num_rows, dtype=bool)
+    core = core_mask(tile)
     computed = feature_table(tile, spec, features, threads, query_mask=core, progress=progress)
     if core.all():
         return computed
