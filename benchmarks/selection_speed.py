@@ -1,10 +1,10 @@
 """Speed of the four feature scorers on 1 million points x 9 features, on 2 cores.
 
     .venv/bin/python benchmarks/selection_speed.py [--points 1000000] [--cores 2]
-                                                   [--config config/subsets/toronto3d.yaml]
+                                                   [--config src/pcss/data/subsets/toronto3d.yaml]
 
 The bar: IG, Chi², ReliefF and RF importance together finish in under 60 s with the scorer
-settings of the thesis configs (config/subsets/toronto3d.yaml: MDL with 1024 candidate cuts,
+settings of the thesis configs (src/pcss/data/subsets/toronto3d.yaml: MDL with 1024 candidate cuts,
 ReliefF m = 2000 and k = 10, a 50-tree forest on 100,000 points), the process pinned to
 `--cores` CPUs and every thread pool sized to match. Prints the time of each scorer, the
 total, and the ratio total / 60 s; exit status 1 when the bar is missed.

@@ -25,7 +25,7 @@ features:
   synthetic_mls: [k100-d0.5]
   oakland_sample: [k100-d0.5]
 
-# Chapter 4's feature ranking, selection and subsets (schema workflow/schemas/ranking.schema.yaml):
+# Chapter 4's feature ranking, selection and subsets (schema pcss/data/schemas/ranking.schema.yaml):
 # scored on the training split's core points, subset tables written for every split.
 ranking:
   threads: 2
@@ -33,7 +33,7 @@ ranking:
     synthetic_mls: {subsets: synthetic_mls, score_on: [train], materialise: [train, test]}
     oakland_sample: {subsets: oakland_sample, score_on: [train], materialise: [train, test]}
 
-# Chapter 2 (pcss.classic; workflow/schemas/classic.schema.yaml): the eight classifiers x the
+# Chapter 2 (pcss.classic; pcss/data/schemas/classic.schema.yaml): the eight classifiers x the
 # five supports, demo-sized: 20,000 training points per support (the thesis: 970,000), 50 trees,
 # MLP stopped after 50 epochs. Tables 2.3-2.9 and Figures 2.6-2.16 in their demo variants go to
 # results/report/chapter2/ (synthetic test_area1 / test_area2 in the layout of Dublin City's
@@ -59,7 +59,7 @@ classic:
       test: [test_area1, test_area2]
       neighbourhood: r0.5-1-1.5-2-3
       sample: 20000
-    # Autzen, the registry's spatial split (config/datasets/autzen.yaml): train on x < 636700 ft
+    # Autzen, the registry's spatial split (the built-in autzen.yaml): train on x < 636700 ft
     # (the western 72,000 points), test on x >= 636700 ft (the eastern 38,000). R0.5 is left out
     # as the thesis left it out on Vaihingen: at Autzen's ~2 points/m², 96% of the test points
     # have too few neighbours within 0.5 m for their features to be defined.

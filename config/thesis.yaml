@@ -36,7 +36,7 @@ features:
   paris_carla3d: [k100-d0.5]
 
 # Chapter 4's feature ranking (IG, Chi², ReliefF, RF importance), selection and subsets
-# T1..T10, S1..S5, P1..P10 (config/subsets/<dataset>.yaml; schema workflow/schemas/ranking.schema.yaml).
+# T1..T10, S1..S5, P1..P10 (pcss/data/subsets/<dataset>.yaml; schema pcss/data/schemas/ranking.schema.yaml).
 # Scored on every core point of the training split; subset tables for every split.
 ranking:
   threads: 8
@@ -45,10 +45,10 @@ ranking:
     sztaki_citymls: {subsets: sztaki_citymls, score_on: [train], materialise: [train, val, test]}
     paris_carla3d: {subsets: paris_carla3d, score_on: [train], materialise: [train, test]}
 
-# Chapter 2 (pcss.classic; schema workflow/schemas/classic.schema.yaml): the eight scikit-learn
+# Chapter 2 (pcss.classic; schema pcss/data/schemas/classic.schema.yaml): the eight scikit-learn
 # classifiers x the five supports x Dublin City (Area 1, Area 2), Vaihingen and Oakland3D;
 # Tables 2.3-2.9 and Figures 2.6-2.16 in results/report/chapter2/, each value beside the
-# thesis's (config/reference/). The thesis does not print its hyper-parameters ("optimized
+# thesis's (pcss/data/reference/). The thesis does not print its hyper-parameters ("optimized
 # parameters ... unchanged during the study", section 2.4.11): these are the registry defaults
 # (pcss.classic.classifiers), written out so that each can be changed here; a change reruns only
 # that classifier's jobs and the tables and figures that read them.
@@ -65,7 +65,7 @@ classic:
   experiments:
     # 970,000 points drawn at random from the training area (section 2.4.1; its seed is not
     # known: ours is the run's). Which tiles form the training area, Area 1 and Area 2 is not
-    # known either (config/datasets/dublin_city.yaml): the splits are whatever is put in
+    # known either (pcss/data/datasets/dublin_city.yaml): the splits are whatever is put in
     # raw/train, raw/test_area1 and raw/test_area2.
     dublin_city:
       train: train

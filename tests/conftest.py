@@ -14,6 +14,12 @@ def shared_data_dir() -> Path:
     return Path(os.environ.get("PCSS_SHARED_DATA", REPO.parent / "shared" / "data")).resolve()
 
 
+# The library's own default for the samples is inside the working directory; where the team's
+# folder is beside the checkout, the tests (and the workflows they start) read it from there.
+if (shared_data_dir() / "README.md").is_file():
+    os.environ.setdefault("PCSS_SHARED_DATA", str(shared_data_dir()))
+
+
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     """The folder of real labelled samples; tests that need it skip with the reason when absent."""

@@ -1,4 +1,4 @@
-"""The dataset registry: config/datasets/*.yaml against workflow/schemas/dataset.schema.yaml.
+"""The dataset registry: the built-in entries (pcss/data/datasets/*.yaml) against their schema.
 
 Checks every entry against the JSON Schema, the cross-field rules the schema cannot express,
 that the schema really rejects misspelt keys, a few facts the thesis depends on, and (when the
@@ -18,9 +18,11 @@ import pytest
 import yaml
 from jsonschema import Draft202012Validator
 
+from pcss.errors import ConfigError
+
 REPO = Path(__file__).resolve().parents[1]
-SCHEMA_PATH = REPO / "workflow" / "schemas" / "dataset.schema.yaml"
-DATASETS_DIR = REPO / "config" / "datasets"
+SCHEMA_PATH = REPO / "src" / "pcss" / "data" / "schemas" / "dataset.schema.yaml"
+DATASETS_DIR = REPO / "src" / "pcss" / "data" / "datasets"
 DATASET_FILES = sorted(DATASETS_DIR.glob("*.yaml"))
 
 THESIS = ["dublin_city", "vaihingen", "oakland", "semanticposs", "rellis3d", "toronto3d",
@@ -49,8 +51,9 @@ def errors(validator: Draft202012Validator, doc: dict) -> list[str]:
     return [f"{'/'.join(map(str, e.absolute_path))}: {e.message}" for e in validator.iter_errors(doc)]
 
 
-# Defaults of the location variables, as pcss.datasets.registry.ENV_DEFAULTS gives them.
-ENV_DEFAULTS = {"PCSS_SHARED_DATA": str(REPO.parent / "shared" / "data")}
+# Defaults of the location variables, as pcss.datasets.registry.ENV_DEFAULTS gives them
+# (relative to the working directory: inside the checkout for the workflow).
+ENV_DEFAULTS = {"PCSS_SHARED_DATA": "resources/samples"}
 
 
 def expand(value: str) -> str:
@@ -124,9 +127,8 @@ def test_thesis_datasets_live_under_datasets_root(name):
 
 @pytest.mark.parametrize("name", SAMPLES)
 def test_samples_live_under_shared_data(name):
-    # "${PCSS_SHARED_DATA}" (the loader defaults it to ../shared/data beside the checkout) or
-    # "${PCSS_SHARED_DATA:-../shared/data}"
-    assert re.fullmatch(r"\$\{PCSS_SHARED_DATA(:-\.\./shared/data)?\}", entry(name)["location"])
+    # no default in an entry: the loader's (inside the working directory) or the caller's
+    assert entry(name)["location"] == "${PCSS_SHARED_DATA}"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -316,9 +318,28 @@ def test_sample_split_files_resolve(shared_data, monkeypatch, name):
                 assert sorted(root.glob(pattern)), f"{name} {split}: {pattern} matches nothing under {root}"
 
 
-def test_sample_location_defaults_to_shared_data_beside_the_checkout(monkeypatch):
+def test_sample_location_defaults_inside_the_working_directory(monkeypatch, tmp_path):
+    from pcss.datasets.registry import load_dataset
+
     monkeypatch.delenv("PCSS_SHARED_DATA", raising=False)
-    assert _sample_root(entry("autzen")).resolve() == (REPO.parent / "shared" / "data").resolve()
+    monkeypatch.chdir(tmp_path)
+    root = load_dataset("autzen").root
+    assert not root.is_absolute() and root == Path("resources/samples")
+
+
+def test_a_users_entry_comes_before_the_builtin_one(tmp_path):
+    from pcss.datasets.registry import available, load_dataset
+
+    doc = _load(DATASETS_DIR / "autzen.yaml")
+    doc["location"] = str(tmp_path / "mine")
+    (tmp_path / "autzen.yaml").write_text(yaml.safe_dump(doc))
+    (tmp_path / "my_set.yaml").write_text(yaml.safe_dump({**doc, "name": "my_set"}))
+    assert load_dataset("autzen", [tmp_path]).root == tmp_path / "mine"
+    assert load_dataset("autzen").root != tmp_path / "mine"
+    assert load_dataset("my_set", [tmp_path]).name == "my_set"
+    assert "my_set" in available([tmp_path]) and "my_set" not in available()
+    with pytest.raises(ConfigError, match="unknown dataset 'my_set'"):
+        load_dataset("my_set")
 
 
 @pytest.mark.parametrize("path", DATASET_FILES, ids=lambda p: p.stem)

@@ -29,8 +29,10 @@ import pytest
 import yaml
 
 from pcss import io
-from pcss.config import REPO_ROOT
-from pcss.datasets.tiling import MANIFEST, stitch, tile_paths
+from pcss.datasets.tiling import stitch
+from pcss.io.tiles import MANIFEST, tile_paths
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 _spec = importlib.util.spec_from_file_location("thesis_archives", Path(__file__).parent / "datasets" / "archives.py")
 archives = importlib.util.module_from_spec(_spec)
@@ -61,15 +63,16 @@ def mirror(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def registry(mirror, tmp_path_factory):
-    """The project's registry, with two changes that the tiny stand-in archives need.
+    """A user's registry folder (searched before the built-in entries) replacing two entries
+    with the changes that the tiny stand-in archives need.
 
     SemanticPOSS publishes its zip's size (2,410,727,418 bytes), which the stand-in cannot have;
     Toronto-3D gets the stand-in's sha256 as if published, so the published-checksum path runs.
     """
     _, folder, _, _ = mirror
     out = tmp_path_factory.mktemp("registry")
-    for path in (REPO_ROOT / "config" / "datasets").glob("*.yaml"):
-        shutil.copy(path, out / path.name)
+    for name in ("semanticposs", "toronto3d"):
+        shutil.copy(REPO_ROOT / "src" / "pcss" / "data" / "datasets" / f"{name}.yaml", out)
     poss = out / "semanticposs.yaml"
     size = (folder / "semanticposs" / "SemanticPOSS_dataset.zip").stat().st_size
     poss.write_text(poss.read_text().replace("size: 2410727418", f"size: {size}"))
@@ -81,7 +84,7 @@ def registry(mirror, tmp_path_factory):
 
 
 def _run(tmp: Path, datasets, registry: Path, mirror_url: str | None, *args: str):
-    config = {"datasets_root": str(tmp / "datasets"), "registry": str(registry),
+    config = {"datasets_root": str(tmp / "datasets"), "dataset_dirs": [str(registry)],
               "download": FAST_DOWNLOAD, "datasets": {name: {} for name in datasets}}
     if mirror_url:
         config["mirror"] = mirror_url
@@ -237,7 +240,7 @@ def test_sztaki_text_reader_is_configured_by_the_registry_entry(tmp_path, monkey
     from pcss.datasets.convert import convert_split
     from pcss.datasets.registry import load_dataset
 
-    doc = yaml.safe_load((REPO_ROOT / "config" / "datasets" / "sztaki_citymls.yaml").read_text())
+    doc = yaml.safe_load((REPO_ROOT / "src" / "pcss" / "data" / "datasets" / "sztaki_citymls.yaml").read_text())
     doc["read"] = {"columns": ["x", "y", "z", "skip", "intensity", "label"], "delimiter": ",", "skip_rows": 1}
     doc["classes"] = {10: "phantom", 20: "ground", 30: "facade"}
     doc["class_maps"]["thesis9"]["map"] = {10: 0, 20: 7, 30: 8}

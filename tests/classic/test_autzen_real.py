@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from pcss.classic import point_set, train_and_evaluate, training_set
+from pcss.classic import build_classifier, fit_model, point_set, predict, training_set
 from pcss.datasets.registry import load_dataset
 from pcss.io import read
 
@@ -51,11 +51,11 @@ def test_random_forest_beats_the_majority_baseline_on_autzen(autzen):
         train = training_set([features], [train_tile], scale, size=20_000, seed=0)
         test = point_set([features], [test_tile], scale)
         assert train.dropped["ignored"] == 1954 and test.dropped["ignored"] == 1545   # ASPRS class 1
-        cell = train_and_evaluate(train, test, "rf", names, {"n_estimators": 30}, threads=2, seed=0,
-                                  run={"dataset": "autzen"})
-        assert cell.metrics["run"]["scale"] == scale and cell.metrics["train_seconds"] > 0
+        model = build_classifier("rf", {"n_estimators": 30}, threads=2, seed=0)
+        assert fit_model(model, train.X, train.y, threads=2) > 0
+        pred, _ = predict(model, test.X, threads=2)
         baseline = float(np.mean(test.y == np.bincount(train.y).argmax()))
-        results[scale] = (cell.metrics["overall_accuracy"], baseline)
+        results[scale] = (float(np.mean(pred == test.y)), baseline)
     best = max(results, key=lambda s: results[s][0])
     oa, baseline = results[best]
     assert oa >= OA_FLOOR, results

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
 
-from pcss.classic.config import ClassicPlan, check_classic
-from pcss.config import REPO_ROOT, validate_config
+from pcss.classic.plan import ClassicPlan
 from pcss.errors import ConfigError
+from pcss.report.chapter2 import chapter2_items
+from pcss.workflow import report_sections, validate_config
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 BASE = {
     "datasets": {"autzen": {}, "synthetic_als": {}},
@@ -26,13 +30,25 @@ BASE = {
 }
 
 
-def _plan(change=None) -> ClassicPlan:
+def _config(change=None) -> dict:
     config = copy.deepcopy(BASE)
     if change:
         change(config)
-    config = validate_config(config)
-    check_classic(config, "test config")
-    return ClassicPlan(config, "test config")
+    return validate_config(config)
+
+
+def _plan(change=None) -> ClassicPlan:
+    return ClassicPlan(_config(change), "test config")
+
+
+def _items(config: dict) -> list:
+    """The Chapter 2 report items of a config's grid, as the workflow builds them."""
+    plan = ClassicPlan(config, "test config")
+    return chapter2_items([(e.dataset, t) for e in plan.experiments.values() for t in e.tests],
+                          report_sections(config),
+                          importance_datasets=[d for d, _ in plan.importance_cells()],
+                          importance_method=plan.importance["classifier"],
+                          permutation=plan.importance.get("permutation", True))
 
 
 def test_defaults_and_cells():
@@ -52,11 +68,11 @@ def test_the_demo_and_thesis_configs_check():
     for name in ("config.yaml", "thesis.yaml"):
         config = validate_config(yaml.safe_load((REPO_ROOT / "config" / name).read_text()))
         plan = ClassicPlan(config, name)
-        assert plan.experiments and plan.report_items()
+        assert plan.experiments and _items(config)
 
 
 def test_report_items_follow_the_sections():
-    stems = {i.stem: i for i in _plan().report_items()}
+    stems = {i.stem: i for i in _items(_config())}
     assert {"table_2_6_autzen_test", "table_2_8_autzen_test", "figure_2_15_autzen_test",
             "figure_2_10_2_11_autzen_test", "table_2_3_synthetic_als_test_area1",
             "f1_synthetic_als_test_area1", "figure_2_12_synthetic_als_test_area1",
@@ -66,9 +82,9 @@ def test_report_items_follow_the_sections():
             "points_synthetic_als_test_area2"} <= set(stems)
     assert stems["table_2_6_autzen_test"].thesis == "2.6"
     # a test area no section names gets thesis-free items
-    plan = _plan(lambda c: c["classic"].update(report={"thesis_tables": [
+    config = _config(lambda c: c["classic"].update(report={"thesis_tables": [
         {"dataset": "autzen", "test_area": "test", "table": "2.6", "demo": True}]}))
-    stems = {i.stem for i in plan.report_items()}
+    stems = {i.stem for i in _items(config)}
     assert {"oa_synthetic_als_test_area1", "prf_synthetic_als_test_area2", "table_2_9"} <= stems
 
 

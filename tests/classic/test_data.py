@@ -7,7 +7,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pcss.classic import CHAPTER2_FEATURES, point_set, sample, scale_columns, scale_name
+from pcss.classic import CHAPTER2_FEATURES, chapter2_columns, point_set, sample
+from pcss.features.columns import scale_columns, scale_name
 from pcss.errors import ConfigError
 from pcss.features import registry
 from pcss.io import canonical
@@ -21,7 +22,7 @@ def test_chapter2_feature_list_is_table_2_2():
 
 
 def test_scale_columns():
-    cols = scale_columns(1.5)
+    cols = chapter2_columns(1.5)
     assert cols[0] == "sum_of_eigenvalues_r1.5" and "height" in cols and len(cols) == 13
     assert all(c == "height" or c.endswith("_r1.5") for c in cols)
     assert scale_columns("r1", ["planarity", "scattering", "height"]) == \

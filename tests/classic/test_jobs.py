@@ -9,10 +9,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pcss.classic.jobs import (core_points, evaluate_cell, importance_cell, read_predictions,
-                               train_cell)
+from pcss.classic.jobs import evaluate_cell, importance_cell, train_cell
 from pcss.classic.model_io import load_model
-from pcss.metrics import read_metrics
+from pcss.report.chapter2 import points_table
+from pcss.results.importance import read_importance, write_importance
+from pcss.results.metrics import read_metrics
+from pcss.results.predictions import core_points, read_predictions
 
 FEATURES = ["planarity", "linearity", "height"]
 NAMES = ["building", "vegetation", "ground"]
@@ -67,11 +69,12 @@ def test_evaluate_cell_metrics_and_aligned_predictions(trained):
     tmp_path, _ = trained
     feats, tiles = _split(tmp_path, "test", 400, 5)
     doc = evaluate_cell(tmp_path / "rf.joblib", feats, tiles, metrics_path=tmp_path / "m.json",
-                        predictions_path=tmp_path / "p.parquet", threads=1,
-                        run={"test_area": "test"})
+                        predictions_path=tmp_path / "p.parquet", threads=1, split="test")
     assert read_metrics(tmp_path / "m.json") == doc
-    assert doc["run"]["dataset"] == "toy" and doc["run"]["test_area"] == "test"
-    assert doc["run"]["scale"] == "r1" and doc["run"]["classifier"] == "rf"
+    assert doc["run"] == {"stage": "classic", "method": "rf", "method_label": "RF",
+                          "variant": "r1", "variant_label": "R1", "dataset": "toy",
+                          "split": "test", "train_split": "train"}
+    assert doc["train_points"] == 300
     assert doc["overall_accuracy"] > 0.9
     # dropped counts: test and training, by reason; the train seconds come from the model
     core = 2 * sum(1 for i in range(400) if i % 5)
@@ -91,10 +94,14 @@ def test_evaluate_cell_metrics_and_aligned_predictions(trained):
 def test_importance_cell(trained):
     tmp_path, _ = trained
     test = _split(tmp_path, "test", 400, 5)
-    doc = importance_cell(tmp_path / "rf.joblib", [test, test], n_repeats=2, sample_size=200, seed=0)
+    doc = importance_cell(tmp_path / "rf.joblib", [test, test], splits=["test", "test"],
+                          n_repeats=2, sample_size=200, seed=0)
     assert doc["ranked_impurity"][0] == "planarity_r1"
     assert doc["ranked_permutation"][0] == "planarity_r1"
-    assert doc["sample_size"] == 200 and doc["scale"] == "r1"
+    assert doc["sample_size"] == 200 and doc["run"]["variant"] == "r1"
+    assert doc["features"] == ["planarity", "linearity", "height"]
+    write_importance(tmp_path / "imp.json", doc)
+    assert read_importance(tmp_path / "imp.json") == json.loads(json.dumps(doc))
 
 
 def test_training_without_defined_points_names_the_support(tmp_path):
@@ -105,14 +112,12 @@ def test_training_without_defined_points_names_the_support(tmp_path):
 
 
 def test_points_table_counts_what_each_support_dropped(trained):
-    from pcss.classic.report import points_table
-
     tmp_path, _ = trained
     feats, tiles = _split(tmp_path, "train", 600, 0)
     train_cell(feats, tiles, "r1", "lda", {}, NAMES, model_path=tmp_path / "lda.joblib",
                sample=300, seed=1, feature_names=FEATURES, run={"dataset": "toy"})
     test = _split(tmp_path, "test", 400, 5)
-    docs = [evaluate_cell(tmp_path / f"{c}.joblib", *test, run={"test_area": "test"})
+    docs = [evaluate_cell(tmp_path / f"{c}.joblib", *test, split="test")
             for c in ("rf", "lda")]
     df = points_table(docs)
     assert list(df.index) == ["R1"]

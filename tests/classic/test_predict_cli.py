@@ -15,9 +15,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pcss.classic.apply import unit_factor
+from pcss.io.units import unit_factor
 from pcss.classic.cli import add_predict_parser
-from pcss.classic.config import las_codes
+from pcss.classic.codes import las_codes
 from pcss.classic.data import CHAPTER2_FEATURES
 from pcss.classic.jobs import train_cell
 from pcss.classic.model_io import load_model

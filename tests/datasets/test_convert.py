@@ -7,7 +7,8 @@ import pytest
 from pcss import io
 from pcss.datasets.convert import apply_class_map, convert_split, region_mask
 from pcss.datasets.registry import ClassMap, expand, load_dataset
-from pcss.datasets.tiling import stitch, tile_paths
+from pcss.datasets.tiling import stitch
+from pcss.io.tiles import tile_paths
 from pcss.errors import ConfigError
 
 

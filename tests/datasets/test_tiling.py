@@ -12,7 +12,8 @@ import pytest
 from scipy.spatial import cKDTree
 
 from pcss.datasets import tiling
-from pcss.datasets.tiling import TileGrid, core_mask, read_manifest, stitch, tile_paths, tile_stream
+from pcss.datasets.tiling import TileGrid, stitch, tile_stream
+from pcss.io.tiles import core_mask, read_manifest, tile_paths
 from pcss.errors import CloudFormatError
 from pcss.io import make_table, read
 

@@ -7,7 +7,8 @@ import pytest
 
 from pcss import io
 from pcss.cli import main
-from pcss.datasets.tiling import stitch, tile_paths, tile_stream
+from pcss.datasets.tiling import stitch, tile_stream
+from pcss.io.tiles import tile_paths
 from pcss.errors import ConfigError
 from pcss.features import compute_features
 from pcss.features.tiles import NOT_COMPUTED, check_buffer, tile_feature_table

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pcss.metrics import metrics_dict
+from pcss.classic.jobs import classic_run
 from pcss.report import figures as F
+from pcss.results.metrics import metrics_dict
 
 NAMES = ["building", "vegetation", "ground"]
 
@@ -18,8 +19,7 @@ def metrics():
     for scale in ("r0.5", "r1", "r3"):
         for clf in ("lda", "rf", "knn"):
             cm = rng.integers(0, 50, (3, 3)) + np.diag([400, 300, 500])
-            out.append(metrics_dict(cm, NAMES, run={"dataset": "d", "test_area": "a",
-                                                    "scale": scale, "classifier": clf}))
+            out.append(metrics_dict(cm, NAMES, run=classic_run(clf, scale, "d", "a")))
     return out
 
 
@@ -40,7 +40,9 @@ def test_prf_figure(metrics, tmp_path):
 
 
 def test_importance_figure(tmp_path):
-    imps = [{"scale": s, "impurity": {"planarity_" + s: 0.2, "verticality_" + s: 0.5, "height": 0.3},
+    imps = [{"run": classic_run("rf", s, "d"), "columns": ["planarity_" + s, "verticality_" + s, "height"],
+             "features": ["planarity", "verticality", "height"],
+             "impurity": {"planarity_" + s: 0.2, "verticality_" + s: 0.5, "height": 0.3},
              "permutation": {"planarity_" + s: {"mean": 0.01, "std": 0.002},
                              "verticality_" + s: {"mean": 0.2, "std": 0.01},
                              "height": {"mean": 0.1, "std": 0.01}}} for s in ("r1", "r2")]
@@ -50,7 +52,8 @@ def test_importance_figure(tmp_path):
     assert [t.get_text() for t in ax.get_yticklabels()] == ["planarity", "height", "verticality"]
     assert F.write_figure(F.importance_figure(imps, "permutation"), tmp_path / "perm", ("png",))
     with pytest.raises(ValueError, match="no permutation importances"):
-        F.importance_figure([{"scale": "r1", "impurity": {"a": 1.0}, "permutation": None}], "permutation")
+        F.importance_figure([{"run": classic_run("rf", "r1", "d"), "columns": ["a"], "features": ["a"],
+                              "impurity": {"a": 1.0}, "permutation": None}], "permutation")
 
 
 def test_topdown_figure(metrics, tmp_path):

@@ -1,4 +1,4 @@
-"""config/reference/*.csv hold the thesis's published numbers: cells checked against the text.
+"""The reference tables (pcss/data/reference/*.csv) hold the thesis's published numbers: cells checked against the text.
 
 Spot checks (always): values copied by hand from Tables 2.3-2.9, most of them also quoted in
 the thesis's prose. Full check (when the thesis text is present): every cell of every table
@@ -64,7 +64,7 @@ def test_each_table_has_its_printed_shape_and_citation():
     for tid, spec in TABLES.items():
         df = load_reference(tid)
         assert df.shape == {"oa": (5, 8), "f1": (5, 5), "times": (7, 8)}[spec.kind], tid
-        head = (REPO / "config" / "reference" / spec.file).read_text().splitlines()[0]
+        head = (REPO / "src" / "pcss" / "data" / "reference" / spec.file).read_text().splitlines()[0]
         assert head.startswith(f"# Thesis Table {tid}:"), head
 
 

@@ -6,9 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pcss.classic.jobs import classic_run
 from pcss.errors import ConfigError
-from pcss.metrics import metrics_dict
 from pcss.report import tables as T
+from pcss.results.metrics import metrics_dict
 
 NAMES = ["building", "vegetation", "ground"]
 
@@ -18,8 +19,7 @@ def _oa_metrics(oa: float, dataset="synthetic_als", test_area="test_area1", scal
     k = round(oa * 10_000)
     cm = [[k, 10_000 - k, 0], [0, 0, 0], [0, 0, 0]]              # OA = k / 10,000 exactly
     return metrics_dict(cm, NAMES, train_seconds=train_s, test_seconds=test_s,
-                        run={"dataset": dataset, "test_area": test_area, "scale": scale,
-                             "classifier": classifier})
+                        run=classic_run(classifier, scale, dataset, test_area))
 
 
 def test_oa_table_puts_the_thesis_value_and_difference_beside_each_run_value():
@@ -46,7 +46,7 @@ def test_oa_table_rejects_two_runs_for_one_cell_and_unknown_tables():
 
 def test_f1_table_keeps_the_published_rows_and_adds_this_run():
     cm = np.array([[80, 10, 10], [5, 90, 5], [0, 0, 100]])        # OA 270 / 300
-    best = metrics_dict(cm, NAMES, run={"dataset": "vaihingen", "scale": "r1.5", "classifier": "svm"})
+    best = metrics_dict(cm, NAMES, run=classic_run("svm", "r1.5", "vaihingen"))
     worse = _oa_metrics(0.5, dataset="vaihingen", test_area=None, scale="r1")
     df = T.f1_table([worse, best], "2.7")
     published = T.load_reference("2.7")

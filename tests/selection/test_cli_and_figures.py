@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from pcss.cli import main
 from pcss.errors import CloudFormatError, ConfigError
 from pcss.report.ranking_figures import write_ranking_figures
+from pcss.results.ranking import read_scores
 from pcss.selection import load_subsets_config, score, select_features
-from pcss.cli import main
 from pcss.selection.cli import add_rank_parser
 
 
@@ -37,7 +37,7 @@ def test_rank_scores_every_column_but_the_label(tmp_path, feature_file):
     args = parse(["rank", str(path), "--label", "label", "--method", "ig,chi2,relieff,rf",
                   "--out", str(out), "--seed", "1"])
     args.run(args)
-    doc = json.loads(out.read_text())
+    doc = read_scores(out)
     assert list(doc) == ["ig", "chi2", "relieff", "rf"]
     assert all(list(v) == table.column_names for v in doc.values())
     assert all(isinstance(s, float) for v in doc.values() for s in v.values())
@@ -49,7 +49,7 @@ def test_rank_named_features_and_labels_from_a_tile(tmp_path, feature_file):
     out = tmp_path / "s.json"
     assert main(["rank", str(path), "--label", "class", "--labels-from", str(tmp_path / "cloud.parquet"),
                  "--method", "ig", "--features", "planarity_k100,linearity_k100", "--out", str(out)]) == 0
-    doc = json.loads(out.read_text())
+    doc = read_scores(out)
     expected = score(table, y, ["ig"], columns=["planarity_k100", "linearity_k100"])["ig"].scores
     assert doc == {"ig": expected}
 
@@ -74,7 +74,7 @@ def test_rank_uses_config_settings(tmp_path, feature_file):
                  "--config", "synthetic_mls"]) == 0
     settings = load_subsets_config("synthetic_mls").scorers["relieff"]
     expected = score(table, y, ["relieff"], {"relieff": settings})["relieff"].scores
-    assert json.loads(out.read_text())["relieff"] == pytest.approx(expected)
+    assert read_scores(out)["relieff"] == pytest.approx(expected)
 
 
 def test_ranking_figures(tmp_path):
@@ -82,7 +82,8 @@ def test_ranking_figures(tmp_path):
     rng = np.random.default_rng(0)
     rankings = {m: dict(zip(config.feature_columns, rng.random(9))) for m in config.methods}
     selections = select_features(config, rankings)
-    written = write_ranking_figures(rankings, selections, tmp_path / "fig", "toronto3d",
+    written = write_ranking_figures(rankings, {m: s.as_dict() for m, s in selections.items()},
+                                    tmp_path / "fig", "toronto3d",
                                     suffix=config.column_suffix)
     names = sorted(p.name for p in (tmp_path / "fig").iterdir())
     assert names == sorted(f"toronto3d_{m}.{e}" for m in config.methods for e in ("png", "svg"))

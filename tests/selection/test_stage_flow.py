@@ -48,7 +48,9 @@ def test_stage_flow(tmp_path, informative_table):
 
     write_scores_json(tmp_path / "out" / "scores.json", rankings)
     write_subsets_json(tmp_path / "out" / "subsets.json", config, resolved, selections, rankings)
-    figures = write_ranking_figures(rankings, selections, tmp_path / "out" / "figures", config.dataset,
+    figures = write_ranking_figures({m: r.scores for m, r in rankings.items()},
+                                    {m: s.as_dict() for m, s in selections.items()},
+                                    tmp_path / "out" / "figures", config.dataset,
                                     suffix=config.column_suffix)
     assert len(figures) == 2 * len(config.methods)
     assert read_scores_json(tmp_path / "out" / "scores.json") == {m: r.scores for m, r in rankings.items()}

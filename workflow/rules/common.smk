@@ -1,20 +1,40 @@
-# Helpers shared by the workflow files: the datasets and splits of a run, and where their raw files are.
+# Helpers shared by the workflow files: the run's datasets and splits, where their raw files are,
+# and the path pattern of every stage's outputs (one place, so stages agree on each other's files).
 import os
-from pathlib import Path
 
-from pcss.config import run_splits
-from pcss.datasets.tiling import tile_paths
+from pcss.workflow import run_splits
+from pcss.io.tiles import tile_paths
 import pcss.datasets.download as acquisition
 from pcss.datasets.registry import load_dataset
 
 RUN_SPLITS = run_splits(config)
 RUN_DATASETS = sorted({name for name, _ in RUN_SPLITS})
 SYNTHETIC = {"synthetic_als": "als", "synthetic_mls": "mls", "synthetic_frames": "frames"}
-DEFAULT_TARGETS = ["results/summary/points_per_class.csv", "results/summary/points_per_class.md"]
+DATASET_DIRS = config["dataset_dirs"]
+
+# --- output paths: the wildcards name the parameters that made a file --------------------------
+RAW = "results/raw/{dataset}"
+TILES = "results/tiles/{dataset}/{split}"
+TILE = f"{TILES}/{{tile}}.parquet"
+SUMMARY = "results/summary/points_per_class"
+FEATURES = "results/features/{dataset}/{split}/{nbhd}"
+FEATURE_TABLE = f"{FEATURES}/{{tile}}.parquet"
+FEATURE_MANIFEST = f"{FEATURES}/manifest.json"
+# Chapter 2
+MODEL = "results/models/{dataset}/{scale}/{classifier}"      # + .joblib (model), .json (info)
+METRICS = "results/metrics/{dataset}/{split}/{scale}/{classifier}.json"
+PREDICTIONS = "results/predictions/{dataset}/{split}/{scale}/{classifier}.parquet"
+IMPORTANCE = "results/importance/{dataset}/{scale}.json"
+CHAPTER2 = "results/report/chapter2"
+# Chapter 4, ranking and subsets
+RANKING = "results/ranking/{dataset}/{nbhd}"
+SUBSET = "results/subsets/{dataset}/{split}/{subset}"
+
+DEFAULT_TARGETS = [f"{SUMMARY}.csv", f"{SUMMARY}.md"]
 
 
 def dataset(name):
-    return load_dataset(name, config["registry"])
+    return load_dataset(name, DATASET_DIRS)
 
 
 # Where downloads, checksums and extraction manifests go: <datasets_root>/<name>/... (validate_config
@@ -43,7 +63,7 @@ def raw_inputs(wildcards):
     - entries with no archives: the split's files, as before (Snakemake names a missing one).
     """
     if wildcards.dataset in SYNTHETIC:
-        return f"results/raw/{wildcards.dataset}"
+        return RAW.format(dataset=wildcards.dataset)
     ds = dataset(wildcards.dataset)
     manifests = extraction_manifests(ds)
     if manifests and all(os.path.exists(m) for m in manifests):
@@ -63,5 +83,5 @@ def class_map_name(name):
 def feature_tiles(wildcards):
     """The feature tables of every tile of a split (known once its conversion has run)."""
     tiles_dir = checkpoints.convert.get(dataset=wildcards.dataset, split=wildcards.split).output[0]
-    base = f"results/features/{wildcards.dataset}/{wildcards.split}/{wildcards.nbhd}"
-    return [f"{base}/{p.stem}.parquet" for p in tile_paths(tiles_dir)]
+    return [FEATURE_TABLE.format(dataset=wildcards.dataset, split=wildcards.split,
+                                 nbhd=wildcards.nbhd, tile=p.stem) for p in tile_paths(tiles_dir)]

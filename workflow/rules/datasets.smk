@@ -7,7 +7,7 @@ wildcard_constraints:
 
 rule synthetic_scene:
     output:
-        directory("results/raw/{dataset}"),
+        directory(RAW),
     wildcard_constraints:
         dataset="|".join(SYNTHETIC),
     params:
@@ -31,9 +31,9 @@ checkpoint convert:
     input:
         raw_inputs,
     output:
-        directory("results/tiles/{dataset}/{split}"),
+        directory(TILES),
     params:
-        registry=config["registry"],
+        dataset_dirs=DATASET_DIRS,
         class_map=lambda w: class_map_name(w.dataset),
         chunk_points=config["chunk_points"],
     log:
@@ -51,10 +51,10 @@ checkpoint convert:
 
 rule summary:
     input:
-        [f"results/tiles/{d}/{s}" for d, s in RUN_SPLITS],
+        [TILES.format(dataset=d, split=s) for d, s in RUN_SPLITS],
     output:
-        csv="results/summary/points_per_class.csv",
-        md="results/summary/points_per_class.md",
+        csv=f"{SUMMARY}.csv",
+        md=f"{SUMMARY}.md",
     params:
         pairs=RUN_SPLITS,
     log:

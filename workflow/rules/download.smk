@@ -13,7 +13,7 @@ rule download:
     output:
         acquired("{dataset}", "downloads", "{archive}"),
     params:
-        registry=config["registry"],
+        dataset_dirs=DATASET_DIRS,
     log:
         "logs/download/{dataset}/{archive}.log",
     # On a cluster the login node has the network; the transfer needs no compute.
@@ -30,7 +30,7 @@ rule extract:
     output:
         acquired("{dataset}", "extracted", "{archive}.json"),
     params:
-        registry=config["registry"],
+        dataset_dirs=DATASET_DIRS,
     log:
         "logs/extract/{dataset}/{archive}.log",
     threads: 1

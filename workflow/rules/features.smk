@@ -6,9 +6,9 @@ wildcard_constraints:
 
 rule features:
     input:
-        tile="results/tiles/{dataset}/{split}/{tile}.parquet",
+        tile=TILE,
     output:
-        "results/features/{dataset}/{split}/{nbhd}/{tile}.parquet",
+        FEATURE_TABLE,
     params:
         features=config["feature_names"],
     log:
@@ -27,9 +27,9 @@ rule feature_set:
     input:
         feature_tiles,
     output:
-        "results/features/{dataset}/{split}/{nbhd}/manifest.json",
+        FEATURE_MANIFEST,
     params:
-        tiles=lambda w: f"results/tiles/{w.dataset}/{w.split}",
+        tiles=lambda w: TILES.format(dataset=w.dataset, split=w.split),
     log:
         "logs/features/{dataset}/{split}/{nbhd}/manifest.log",
     localrule: True
@@ -40,7 +40,7 @@ rule feature_set:
 
 
 DEFAULT_TARGETS.extend(
-    f"results/features/{name}/{split}/{spec}/manifest.json"
+    FEATURE_MANIFEST.format(dataset=name, split=split, nbhd=spec)
     for name, split in RUN_SPLITS
     for spec in config["features"].get(name, [])
 )

@@ -14,7 +14,6 @@
 # done. select_features is a checkpoint so those column lists can be read before the jobs run.
 
 
-include: "resources.smk"
 include: "ranking_common.smk"
 
 
@@ -27,17 +26,17 @@ rule rank:
     input:
         unpack(rank_inputs),
     output:
-        scores="results/ranking/{dataset}/{nbhd}/scores.json",
-        scoring="results/ranking/{dataset}/{nbhd}/scoring.json",
+        scores=f"{RANKING}/scores.json",
+        scoring=f"{RANKING}/scoring.json",
     wildcard_constraints:
         dataset=RANKING_DATASETS,
     params:
-        columns=lambda w: list(RANKING[w.dataset].subsets.feature_columns),
+        columns=lambda w: list(RANKING_PLANS[w.dataset].subsets.feature_columns),
         scorers=lambda w: scorer_settings(w.dataset),
-        label=lambda w: RANKING[w.dataset].subsets.label,
-        ignore_class=lambda w: RANKING[w.dataset].subsets.ignore_class,
-        max_points=lambda w: RANKING[w.dataset].max_points,
-        seed=lambda w: RANKING[w.dataset].seed,
+        label=lambda w: RANKING_PLANS[w.dataset].subsets.label,
+        ignore_class=lambda w: RANKING_PLANS[w.dataset].subsets.ignore_class,
+        max_points=lambda w: RANKING_PLANS[w.dataset].max_points,
+        seed=lambda w: RANKING_PLANS[w.dataset].seed,
     log:
         "logs/ranking/{dataset}/{nbhd}/rank.log",
     threads: RANKING_THREADS
@@ -53,13 +52,13 @@ rule rank:
 
 checkpoint select_features:
     input:
-        scores="results/ranking/{dataset}/{nbhd}/scores.json",
-        scoring="results/ranking/{dataset}/{nbhd}/scoring.json",
-        config=lambda w: RANKING[w.dataset].subsets_file,
+        scores=f"{RANKING}/scores.json",
+        scoring=f"{RANKING}/scoring.json",
+        config=lambda w: RANKING_PLANS[w.dataset].subsets_file,
     output:
         # subsets first: a param reading it waits for the checkpoint's first output
-        subsets="results/ranking/{dataset}/{nbhd}/subsets.json",
-        selection="results/ranking/{dataset}/{nbhd}/selection.json",
+        subsets=f"{RANKING}/subsets.json",
+        selection=f"{RANKING}/selection.json",
     wildcard_constraints:
         dataset=RANKING_DATASETS,
     log:
@@ -73,21 +72,21 @@ checkpoint select_features:
 
 rule ranking_figures:
     input:
-        scores="results/ranking/{dataset}/{nbhd}/scores.json",
-        selection="results/ranking/{dataset}/{nbhd}/selection.json",
+        scores=f"{RANKING}/scores.json",
+        selection=f"{RANKING}/selection.json",
     output:
         png=report(
-            "results/ranking/{dataset}/{nbhd}/figures/{dataset}_{method}.png",
+            f"{RANKING}/figures/{{dataset}}_{{method}}.png",
             caption="../report/ranking_figure.rst",
             category="Chapter 4",
             subcategory="Feature rankings",
             labels={"dataset": "{dataset}", "neighbourhood": "{nbhd}", "scorer": "{method}"},
         ),
-        svg="results/ranking/{dataset}/{nbhd}/figures/{dataset}_{method}.svg",
+        svg=f"{RANKING}/figures/{{dataset}}_{{method}}.svg",
     wildcard_constraints:
         dataset=RANKING_DATASETS,
     params:
-        suffix=lambda w: RANKING[w.dataset].subsets.column_suffix,
+        suffix=lambda w: RANKING_PLANS[w.dataset].subsets.column_suffix,
     log:
         "logs/ranking/{dataset}/{nbhd}/figure_{method}.log",
     localrule: True
@@ -101,19 +100,19 @@ rule subset:
     input:
         unpack(subset_inputs),
     output:
-        directory("results/subsets/{dataset}/{split}/{subset}"),
+        directory(SUBSET),
     wildcard_constraints:
         dataset=RANKING_DATASETS,
     params:
         # The subset's columns: a changed list reruns this job (params trigger), a rewritten
         # subsets.json with the same list does not (ancient input).
         subset=subset_columns,
-        label=lambda w: RANKING[w.dataset].subsets.label,
-        fill_undefined=lambda w: RANKING[w.dataset].fill_undefined,
+        label=lambda w: RANKING_PLANS[w.dataset].subsets.label,
+        fill_undefined=lambda w: RANKING_PLANS[w.dataset].fill_undefined,
         keep=list(SUBSET_KEEP),
         dataset=lambda w: w.dataset,
         split=lambda w: w.split,
-        neighbourhood=lambda w: RANKING[w.dataset].neighbourhood,
+        neighbourhood=lambda w: RANKING_PLANS[w.dataset].neighbourhood,
     log:
         "logs/subsets/{dataset}/{split}/{subset}.log",
     threads: 1
@@ -126,9 +125,9 @@ rule subset:
         "../scripts/subset.py"
 
 
-for _name, _plan in RANKING.items():
+for _name, _plan in RANKING_PLANS.items():
     _base = ranking_dir(_name)
     DEFAULT_TARGETS.extend(f"{_base}/{f}.json" for f in ("scores", "selection", "subsets"))
     DEFAULT_TARGETS.extend(f"{_base}/figures/{_name}_{m}.png" for m in _plan.methods)
-    DEFAULT_TARGETS.extend(f"results/subsets/{_name}/{split}/{s}"
+    DEFAULT_TARGETS.extend(SUBSET.format(dataset=_name, split=split, subset=s)
                            for split in _plan.materialise for s in _plan.subset_names)

@@ -13,7 +13,7 @@ from pcss.datasets.registry import load_dataset  # noqa: E402
 
 log = to_log(snakemake)  # noqa: F821
 w, p = snakemake.wildcards, snakemake.params  # noqa: F821
-ds = load_dataset(w.dataset, p.registry)
+ds = load_dataset(w.dataset, p.dataset_dirs)
 with tqdm(desc=f"convert {w.dataset}/{w.split}", unit=" points", mininterval=5) as bar:
     manifest = convert_split(ds, w.split, snakemake.output[0], p.class_map,  # noqa: F821
                              chunk_points=p.chunk_points, progress=bar.update)

@@ -13,7 +13,7 @@ from pcss.errors import DownloadError  # noqa: E402
 log = to_log(snakemake)  # noqa: F821
 w, config = snakemake.wildcards, snakemake.config  # noqa: F821
 target = Path(snakemake.output[0])  # noqa: F821
-ds = load_dataset(w.dataset, snakemake.params.registry)  # noqa: F821
+ds = load_dataset(w.dataset, snakemake.params.dataset_dirs)  # noqa: F821
 options = config.get("download") or {}
 try:
     digest = fetch_archive(ds, archive(ds, w.archive), target,

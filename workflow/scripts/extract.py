@@ -1,6 +1,5 @@
 """Verify one downloaded archive against its checksum, extract it into the dataset's raw folder."""
 
-import json
 import sys
 from pathlib import Path
 
@@ -13,12 +12,12 @@ from pcss.datasets.download import ChecksumLock, archive, verify_file  # noqa: E
 from pcss.datasets.extract import extract  # noqa: E402
 from pcss.datasets.registry import load_dataset  # noqa: E402
 from pcss.errors import ArchiveError, DownloadError  # noqa: E402
-from pcss.io.atomic import atomic_path  # noqa: E402
+from pcss.io.atomic import write_json  # noqa: E402
 
 log = to_log(snakemake)  # noqa: F821
 w = snakemake.wildcards  # noqa: F821
 path = Path(snakemake.input[0])  # noqa: F821
-ds = load_dataset(w.dataset, snakemake.params.registry)  # noqa: F821
+ds = load_dataset(w.dataset, snakemake.params.dataset_dirs)  # noqa: F821
 item = archive(ds, w.archive)
 dest = ds.root / item.extract_to
 try:
@@ -30,7 +29,6 @@ except (ArchiveError, DownloadError) as exc:
     log.error("%s", message)
     print(f"\n{message}\n", file=sys.__stderr__, flush=True)
     sys.exit(1)
-with atomic_path(snakemake.output[0]) as tmp:  # noqa: F821
-    tmp.write_text(json.dumps({"dataset": ds.name, "archive": item.name, "sha256": digest,
-                               "destination": str(dest), "files": files}, indent=1))
+write_json(snakemake.output[0], {"dataset": ds.name, "archive": item.name, "sha256": digest,  # noqa: F821
+                                 "destination": str(dest), "files": files}, indent=1)
 log.info("%s/%s: %d files into %s", ds.name, item.name, len(files), dest)

@@ -6,26 +6,24 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from _log import to_log  # noqa: E402
 
-from pcss.classic.config import ReportItem  # noqa: E402
-from pcss.classic.report import item_figure, item_table  # noqa: E402
 from pcss.features.sets import read_feature_manifest  # noqa: E402
-from pcss.metrics import read_metrics  # noqa: E402
+from pcss.report.chapter2 import TABLE_KINDS, ReportItem, item_figure, item_table  # noqa: E402
+from pcss.results.importance import read_importance  # noqa: E402
+from pcss.results.metrics import read_metrics  # noqa: E402
 
 log = to_log(snakemake)  # noqa: F821
 inp, p = snakemake.input, snakemake.params  # noqa: F821
 item = ReportItem(**p.item)
 metrics = [read_metrics(m) for m in inp.get("metrics", [])]
-if item.kind in ("oa", "f1", "times", "points"):
+if item.kind in TABLE_KINDS:
     from pcss.report.tables import write_table
 
     title, df = item_table(item, metrics, p.sections)
     written = write_table(df, Path(snakemake.output.csv).with_suffix(""), title)  # noqa: F821
 else:
-    import json
-
     from pcss.report.figures import write_figure
 
-    importances = [json.loads(Path(f).read_text()) for f in inp.get("importances", [])]
+    importances = [read_importance(f) for f in inp.get("importances", [])]
     tiles = read_feature_manifest(inp.manifest)[1] if "manifest" in inp.keys() else []
     fig = item_figure(item, metrics=metrics, importances=importances,
                       predictions=list(inp.get("predictions", [])), tiles=tiles,

@@ -7,20 +7,19 @@
     train_s = fit_model(model, train.X, train.y, threads=4)
     pred, test_s = predict(model, test.X, threads=4)
 
-or all of that plus the metrics document in one call: ``train_and_evaluate(train, test, "rf",
-class_names, params, threads=4, seed=42, run={...})``.
+The workflow's steps, each writing its model or result document: ``pcss.classic.jobs``
+(``train_cell``, ``evaluate_cell``, ``importance_cell``); the run config's grid:
+``pcss.classic.plan.ClassicPlan``.
 """
 
 from pcss.classic.classifiers import (CLASSIFIERS, ORDER, ClassifierSpec, build_classifier,
                                       canonical_name, fit_model, predict)
-from pcss.classic.data import CHAPTER2_FEATURES, PointSet, point_set, sample, scale_columns, scale_name
-from pcss.classic.experiment import (THESIS_TRAIN_SAMPLE, CellResult, train_and_evaluate,
-                                     training_set)
-from pcss.classic.importance import rf_importance, write_importance_json
+from pcss.classic.data import (CHAPTER2_FEATURES, THESIS_TRAIN_SAMPLE, PointSet, chapter2_columns,
+                               point_set, sample, training_set)
+from pcss.classic.importance import forest_importance
 from pcss.classic.model_io import SavedModel, load_model, save_model
 
-__all__ = ["CHAPTER2_FEATURES", "CLASSIFIERS", "ORDER", "THESIS_TRAIN_SAMPLE", "CellResult",
-           "ClassifierSpec", "PointSet", "SavedModel", "train_and_evaluate", "training_set",
-           "build_classifier", "canonical_name", "fit_model", "load_model", "point_set", "predict",
-           "rf_importance", "sample", "save_model", "scale_columns", "scale_name",
-           "write_importance_json"]
+__all__ = ["CHAPTER2_FEATURES", "CLASSIFIERS", "ORDER", "THESIS_TRAIN_SAMPLE", "ClassifierSpec",
+           "PointSet", "SavedModel", "build_classifier", "canonical_name", "chapter2_columns",
+           "fit_model", "forest_importance", "load_model", "point_set", "predict", "sample",
+           "save_model", "training_set"]

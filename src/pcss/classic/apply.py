@@ -17,7 +17,7 @@ nearest classified point (3-D), so that every point has a class; ``fill="none"``
 
 Output codes: ``codes="las"`` maps class index -> the LAS code stored with the model
 (``las_codes`` in its metadata: the dataset's own LAS codes, or the ASPRS codes of the class
-names; see ``pcss.classic.config.las_codes``); ``"index"`` writes the class index; ``"auto"``
+names; see ``pcss.classic.codes.las_codes``); ``"index"`` writes the class index; ``"auto"``
 is ``las`` when the model has codes, else ``index``.
 """
 
@@ -34,8 +34,6 @@ from pcss.errors import ConfigError
 
 log = logging.getLogger(__name__)
 
-UNITS_TO_METRES = {"m": 1.0, "metre": 1.0, "meter": 1.0, "foot": 0.3048, "ft": 0.3048,
-                   "us_survey_foot": 1200 / 3937}
 UNCLASSIFIED = 1          # ASPRS "never classified / unclassified"
 INDEX_UNDEFINED = -1
 
@@ -50,21 +48,6 @@ class CloudPrediction:
     code_kind: str               # "las" or "index"
     class_names: list[str]
     counts: dict[str, Any] = field(default_factory=dict)
-
-
-def unit_factor(unit: str | None = None, to_metres: float | None = None) -> float:
-    """Metres per coordinate unit from ``--to-metres`` or ``--unit`` (default: metres)."""
-    if to_metres is not None:
-        if not to_metres > 0:
-            raise ConfigError(f"--to-metres must be positive, got {to_metres}")
-        return float(to_metres)
-    if unit is None:
-        return 1.0
-    key = unit.strip().lower()
-    if key not in UNITS_TO_METRES:
-        raise ConfigError(f"unknown unit {unit!r}; known: {sorted(UNITS_TO_METRES)} "
-                          "(or give --to-metres)")
-    return UNITS_TO_METRES[key]
 
 
 def model_features(saved, xyz_m: np.ndarray, threads: int | None = None) -> np.ndarray:

@@ -104,14 +104,13 @@ def _estimator(spec: ClassifierSpec, params: Mapping[str, Any], threads: int | N
 
 def _validate_values(est, where: str) -> None:
     """Check parameter values now (scikit-learn otherwise checks them only inside fit)."""
-    from sklearn.utils._param_validation import InvalidParameterError
-
+    validate = getattr(est, "_validate_params", None)
+    if validate is None:   # a scikit-learn without this private hook: fit will check
+        return
     try:
-        est._validate_params()
-    except InvalidParameterError as exc:
+        validate()
+    except (ValueError, TypeError) as exc:   # its InvalidParameterError is both
         raise ConfigError(f"{where}: {exc}") from exc
-    except AttributeError:   # a future scikit-learn without the private hook: fit will check
-        pass
 
 
 def build_classifier(name: str, params: Mapping[str, Any] | None = None,

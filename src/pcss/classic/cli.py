@@ -30,7 +30,7 @@ from pcss.errors import ConfigError
 def add_predict_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``predict`` on a subparsers object; the parsed args' ``run`` is :func:`run_predict`."""
     from pcss import io
-    from pcss.classic.apply import UNITS_TO_METRES
+    from pcss.io.units import UNITS_TO_METRES
 
     p = subparsers.add_parser("predict", help="label a cloud with a trained classic model (Chapter 2)",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -58,7 +58,7 @@ def add_predict_parser(subparsers: argparse._SubParsersAction) -> argparse.Argum
 
 def _warn_unit(cloud, factor: float, args) -> None:
     from pcss import io
-    from pcss.classic.apply import UNITS_TO_METRES
+    from pcss.io.units import UNITS_TO_METRES
 
     unit = io.metadata(cloud).get("unit")
     if args.unit is None and args.to_metres is None and unit in UNITS_TO_METRES \
@@ -69,7 +69,8 @@ def _warn_unit(cloud, factor: float, args) -> None:
 
 def run_predict(args: argparse.Namespace) -> None:
     from pcss import io
-    from pcss.classic.apply import predict_cloud, unit_factor, with_prediction
+    from pcss.classic.apply import predict_cloud, with_prediction
+    from pcss.io.units import unit_factor
     from pcss.classic.model_io import load_model
 
     logging.basicConfig(level=logging.WARNING)

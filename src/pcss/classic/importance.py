@@ -10,8 +10,6 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -25,21 +23,23 @@ def _forest(model):
     return est
 
 
-def rf_importance(model, columns: Sequence[str], X_test=None, y_test=None, *, n_repeats: int = 5,
-                  sample_size: int | None = 20_000, seed: int = 0, threads: int | None = 1,
-                  scale: str | None = None) -> dict[str, Any]:
-    """Impurity importance and, given test data, permutation importance (accuracy drop).
+def forest_importance(model, columns: Sequence[str], X_test=None, y_test=None, *,
+                      n_repeats: int = 5, sample_size: int | None = 20_000, seed: int = 0,
+                      threads: int | None = 1) -> dict[str, Any]:
+    """Impurity importance of a fitted forest and, given test data, permutation importance
+    (accuracy drop).
 
-    Returns a JSON-ready dict: ``{"scale", "columns", "impurity": {col: v},
-    "permutation": {col: {"mean", "std"}} | None, "n_repeats", "sample_size", "seed"}``,
-    columns in the model's order, each ranking also given sorted in ``"ranked_*"``.
+    Returns the body of an importance document (``pcss.results.importance``): ``{"columns",
+    "impurity": {col: v}, "permutation": {col: {"mean", "std"}} | None, "n_repeats",
+    "sample_size", "seed"}``, columns in the model's order, each ranking also given sorted in
+    ``"ranked_*"``.
     """
     est = _forest(model)
     columns = list(columns)
     if len(columns) != len(est.feature_importances_):
         raise ValueError(f"{len(columns)} column names for {len(est.feature_importances_)} features")
     impurity = {c: float(v) for c, v in zip(columns, est.feature_importances_)}
-    out = {"scale": scale, "columns": columns, "impurity": impurity,
+    out = {"columns": columns, "impurity": impurity,
            "ranked_impurity": sorted(impurity, key=impurity.get, reverse=True),
            "permutation": None, "n_repeats": n_repeats, "sample_size": None, "seed": seed}
     if X_test is not None:
@@ -64,13 +64,3 @@ def _permutation(model, X, y, n_repeats, sample_size, seed, threads):
     result = permutation_importance(model, X, y, scoring="accuracy", n_repeats=n_repeats,
                                     random_state=seed, n_jobs=1)
     return result, int(len(y))
-
-
-def write_importance_json(path: str | Path, importance: dict[str, Any] | list[dict[str, Any]]) -> Path:
-    """Write one scale's importance dict (or a list of them, one per scale) atomically."""
-    from pcss.io.atomic import atomic_path
-
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(importance, indent=2) + "\n")
-    return path

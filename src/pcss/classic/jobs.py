@@ -7,11 +7,15 @@ these; everything is testable without Snakemake.
   feature columns, class names, neighbourhood and metadata (train seconds, what was dropped and
   why, LAS codes for ``pcss predict``), plus a small JSON of the same facts;
 - ``evaluate_cell``: a saved model on every labelled core point of a test split that has
-  defined features at its support; the metrics document (DESIGN.md) with train and test seconds
-  and the counts dropped (test and train), and the per-point predictions of the split's core
-  points (-1 where a point was not evaluated) for the top-down figures;
+  defined features at its support; the metrics document (``pcss.results.metrics``) with train
+  and test seconds and the counts dropped (test and train), and the per-point predictions of
+  the split's core points (-1 where a point was not evaluated) for the top-down figures;
 - ``importance_cell``: impurity importance of a forest and permutation importance on the pooled
-  test splits.
+  test splits, as an importance document (``pcss.results.importance``).
+
+Every document's ``run`` has the neutral keys of ``pcss.results.run``: stage ``classic``,
+method = the classifier (``rf``, label ``RF``), variant = the support (``r1.5``, label
+``R1.5``), dataset, split = the test split; and ``train_split`` beside them.
 
 Points with undefined features at a support are dropped from that support's train and test
 sets, as the thesis does (section 2.5); ``dropped`` in the train info and the metrics says how
@@ -20,16 +24,34 @@ many, by reason (``undefined_features``, ``ignored``, ``non_core``, ``not_sample
 
 from __future__ import annotations
 
-import json
 import logging
-from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from pcss.classic.classifiers import CLASSIFIERS, build_classifier, canonical_name, fit_model, predict
+from pcss.classic.data import point_set, scale_name, training_set
+from pcss.classic.importance import forest_importance
+from pcss.classic.model_io import load_model, save_model
+from pcss.features.columns import split_column
+from pcss.io.atomic import write_json
+from pcss.results.importance import importance_document
+from pcss.results.metrics import confusion_matrix, metrics_dict, metrics_json
+from pcss.results.predictions import write_predictions
+from pcss.results.run import run_keys
+
 log = logging.getLogger(__name__)
 
-PREDICTION_FORMAT = "pcss-core-predictions"
+STAGE = "classic"
+
+
+def classic_run(classifier: str, scale: str, dataset: str | None, split: str | None = None,
+                **extra: Any) -> dict[str, Any]:
+    """The run keys of a Chapter 2 document (see module docstring)."""
+    method = canonical_name(classifier)
+    scale = scale_name(scale)
+    return run_keys(STAGE, method, scale, dataset, split, method_label=CLASSIFIERS[method].label,
+                    variant_label=scale[0].upper() + scale[1:], **extra)
 
 
 def set_threads(model, threads: int | None) -> None:
@@ -44,14 +66,6 @@ def _class_counts(y: np.ndarray, class_names: Sequence[str]) -> dict[str, int]:
     return {str(n): int(c) for n, c in zip(class_names, counts)}
 
 
-def _write_json(path: str | Path, doc: Mapping[str, Any]) -> None:
-    from pcss.io.atomic import atomic_path
-    from pcss.metrics import _clean
-
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_clean(doc), indent=2, allow_nan=False) + "\n")
-
-
 def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
                params: Mapping[str, Any] | None, class_names: Sequence[str], *, model_path,
                info_path=None, sample: int | None, seed: int, threads: int = 1,
@@ -60,13 +74,9 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
                run: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Fit ``classifier`` on the training sample of one support; save model (+ info JSON).
 
+    ``run``: the dataset and what else identifies the cell (``dataset``, ``train_split``, ...).
     Returns the info dict. ValueError when no training point has defined features.
     """
-    from pcss.classic.classifiers import build_classifier, canonical_name, fit_model
-    from pcss.classic.data import scale_name
-    from pcss.classic.experiment import training_set
-    from pcss.classic.model_io import save_model
-
     scale = scale_name(scale)
     run = dict(run or {})
     train = training_set(features, tiles, scale, size=sample, seed=seed,
@@ -98,24 +108,17 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
     save_model(model_path, model, train.columns, class_names, metadata=info,
                neighbourhoods=None if scale.startswith("r") else neighbourhood)
     if info_path is not None:
-        _write_json(info_path, info)
+        write_json(info_path, info)
     return info
 
 
-def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, metrics_path=None,
-                  predictions_path=None, threads: int = 1,
-                  run: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Score a saved model on one test split; write the metrics JSON and the core-point
+def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str,
+                  metrics_path=None, predictions_path=None, threads: int = 1) -> dict[str, Any]:
+    """Score a saved model on one test ``split``; write the metrics JSON and the core-point
     predictions. Returns the metrics document."""
-    from pcss.classic.classifiers import predict
-    from pcss.classic.data import point_set
-    from pcss.classic.model_io import load_model, split_column
-    from pcss.metrics import confusion_matrix, metrics_dict, metrics_json
-
     saved = load_model(model_path)
     meta = saved.metadata
-    scales = [s for _, s in map(split_column, saved.feature_columns) if s]
-    scale = meta.get("scale") or (scales[0] if scales else None)
+    scale = meta.get("scale") or next((s for _, s in map(split_column, saved.feature_columns) if s), None)
     test = point_set(features, tiles, scale, saved.features, ignore=meta.get("ignore", -1))
     if test.columns != saved.feature_columns:
         raise ValueError(f"{model_path}: trained on {saved.feature_columns}, the test tables give "
@@ -124,25 +127,25 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, metrics_pa
     pred, test_seconds = predict(saved.pipeline, test.X, threads=threads)
     names = saved.class_names
     cm = confusion_matrix(test.y, pred, len(names))
-    identity = {"dataset": meta.get("dataset"), "train_split": meta.get("train_split"),
-                "classifier": meta.get("classifier"), "scale": scale,
-                "train_points": meta.get("train_points"), "test_points": len(test), **dict(run or {})}
+    run = classic_run(meta["classifier"], scale, meta.get("dataset"), split,
+                      train_split=meta.get("train_split"))
     dropped = {**test.dropped, **{f"train_{k}": v for k, v in (meta.get("dropped") or {}).items()}}
     labelled = len(test) + test.dropped.get("undefined_features", 0)
-    extra = {"defined_fraction": (len(test) / labelled) if labelled else None,
+    extra = {"train_points": meta.get("train_points"),
+             "defined_fraction": (len(test) / labelled) if labelled else None,
              "model": str(model_path)}
     config = {"classifier": meta.get("classifier"), "params": meta.get("params", {}),
               "seed": meta.get("seed"), "sample": meta.get("sample"),
               "neighbourhood": meta.get("neighbourhood"), "threads": threads,
               "feature_columns": saved.feature_columns}
     kwargs = dict(train_seconds=meta.get("train_seconds"), test_seconds=test_seconds,
-                  dropped=dropped, config=config, run=identity, extra=extra)
+                  dropped=dropped, config=config, run=run, extra=extra)
     doc = (metrics_json(metrics_path, cm, names, **kwargs) if metrics_path is not None
            else metrics_dict(cm, names, **kwargs))
     if predictions_path is not None:
         full = np.full(test.core_points or 0, -1, dtype=np.int16)
         full[test.index] = pred
-        write_predictions(predictions_path, full, {**identity, "class_names": list(names)})
+        write_predictions(predictions_path, full, {**run, "class_names": list(names)})
     if test.dropped.get("undefined_features"):
         log.info("%s: %d of %d labelled test points dropped for undefined features",
                  scale, test.dropped["undefined_features"], labelled)
@@ -150,80 +153,27 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, metrics_pa
 
 
 def importance_cell(model_path, test_sets: Iterable[tuple[Sequence, Sequence]], *,
-                    permutation: bool = True, n_repeats: int = 5,
-                    sample_size: int | None = 20_000, seed: int = 0, threads: int = 1,
-                    run: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                    splits: Sequence[str] = (), permutation: bool = True, n_repeats: int = 5,
+                    sample_size: int | None = 20_000, seed: int = 0,
+                    threads: int = 1) -> dict[str, Any]:
     """Impurity importance of a saved forest, and permutation importance on the test points of
-    every (features, tiles) test split pooled."""
-    from pcss.classic.data import point_set
-    from pcss.classic.importance import rf_importance
-    from pcss.classic.model_io import load_model
-
+    every (features, tiles) test split pooled (``splits`` names them)."""
     saved = load_model(model_path)
-    scale = saved.metadata.get("scale")
+    meta = saved.metadata
+    scale = meta.get("scale")
     X = y = None
     points = 0
     if permutation:
-        sets = [point_set(f, t, scale, saved.features, ignore=saved.metadata.get("ignore", -1))
+        sets = [point_set(f, t, scale, saved.features, ignore=meta.get("ignore", -1))
                 for f, t in test_sets]
         X = np.concatenate([s.X for s in sets])
         y = np.concatenate([s.y for s in sets])
         points = int(len(y))
     set_threads(saved.pipeline, threads)
-    doc = rf_importance(saved.pipeline, saved.feature_columns, X if points else None,
-                        y if points else None, n_repeats=n_repeats, sample_size=sample_size,
-                        seed=seed, threads=threads, scale=scale)
-    doc.update({"dataset": saved.metadata.get("dataset"),
-                "classifier": saved.metadata.get("classifier"),
-                "test_points": points, **dict(run or {})})
-    return doc
-
-
-# ---------------------------------------------------------------------- predictions on disk
-
-def write_predictions(path, predicted: np.ndarray, metadata: Mapping[str, Any]) -> Path:
-    """One column ``predicted`` (int16, class id, -1 = not evaluated) per core point of a
-    split's tiles in tile order; ``metadata`` in the file (key ``pcss``)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    from pcss.io.atomic import atomic_path
-    from pcss.metrics import _clean
-
-    table = pa.table({"predicted": pa.array(np.asarray(predicted, np.int16))})
-    meta = {"format": PREDICTION_FORMAT, **_clean(dict(metadata))}
-    table = table.replace_schema_metadata({"pcss": json.dumps(meta)})
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        pq.write_table(table, tmp)
-    return path
-
-
-def read_predictions(path) -> tuple[np.ndarray, dict[str, Any]]:
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(path)
-    meta = json.loads((table.schema.metadata or {}).get(b"pcss", b"{}"))
-    if meta.get("format") != PREDICTION_FORMAT:
-        raise ValueError(f"{path}: not a pcss predictions file")
-    return table.column("predicted").to_numpy(), meta
-
-
-def core_points(tiles: Sequence) -> tuple[np.ndarray, np.ndarray]:
-    """x, y (float64, the tiles' offset added back) and class of every core point, tile order:
-    the points that ``write_predictions`` files line up with."""
-    import pyarrow.parquet as pq
-
-    from pcss.io import canonical
-
-    xys, classes = [], []
-    for path in tiles:
-        names = set(pq.read_schema(path).names)
-        tab = pq.read_table(path, columns=[c for c in ("x", "y", "class", "core") if c in names])
-        core = tab.column("core").to_numpy().astype(bool) if "core" in names \
-            else np.ones(tab.num_rows, bool)
-        offset = canonical.metadata(tab).get("offset") or [0.0, 0.0, 0.0]
-        xys.append(np.column_stack([tab.column("x").to_numpy()[core] + float(offset[0]),
-                                    tab.column("y").to_numpy()[core] + float(offset[1])]))
-        classes.append(tab.column("class").to_numpy()[core].astype(np.int64))
-    return np.concatenate(xys), np.concatenate(classes)
+    body = forest_importance(saved.pipeline, saved.feature_columns, X if points else None,
+                             y if points else None, n_repeats=n_repeats, sample_size=sample_size,
+                             seed=seed, threads=threads)
+    run = classic_run(meta["classifier"], scale, meta.get("dataset"),
+                      train_split=meta.get("train_split"), test_splits=list(splits))
+    features = [split_column(c)[0] for c in saved.feature_columns]
+    return importance_document(run, {**body, "features": features, "test_points": points})

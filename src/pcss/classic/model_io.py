@@ -8,14 +8,15 @@ models you made or trust.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from pcss.features.columns import radius_spec, split_column
+from pcss.io.atomic import atomic_path
+
 FORMAT = "pcss-classic-model"
 FORMAT_VERSION = 1
-_SCALE_RE = re.compile(r"^(?P<feature>.+)_(?P<scale>r\d+(?:\.\d+)?|k\d+|m\d+)$")
 
 
 @dataclass
@@ -31,30 +32,6 @@ class SavedModel:
     pcss_version: str | None = None
 
 
-def split_column(column: str) -> tuple[str, str | None]:
-    """``planarity_r1.5`` -> (``planarity``, ``r1.5``); ``height`` -> (``height``, None)."""
-    m = _SCALE_RE.match(column)
-    return (m["feature"], m["scale"]) if m else (column, None)
-
-
-def infer_neighbourhoods(columns: Sequence[str]) -> list[str]:
-    """Radius spec strings implied by the columns' scale suffixes (``r1``, ``r1.5`` -> ``r1-1.5``).
-
-    Only radius scales can be inferred: a ``k100`` column does not say its search distance,
-    so kNN / minimum-count models must pass ``neighbourhoods`` to ``save_model``.
-    """
-    scales = {s for _, s in map(split_column, columns) if s}
-    other = sorted(s for s in scales if not s.startswith("r"))
-    if other:
-        raise ValueError(f"cannot infer the neighbourhood of scale(s) {other}: pass neighbourhoods=")
-    radii = sorted(float(s[1:]) for s in scales)
-    if not radii:
-        return []
-    from pcss.features.neighbourhoods import Neighbourhood
-
-    return [str(Neighbourhood.radius(*radii))]
-
-
 def save_model(path: str | Path, model, feature_columns: Sequence[str], class_names: Sequence[str],
                metadata: Mapping[str, Any] | None = None, *,
                neighbourhoods: Sequence[str] | str | None = None) -> Path:
@@ -62,7 +39,6 @@ def save_model(path: str | Path, model, feature_columns: Sequence[str], class_na
     import joblib
 
     import pcss
-    from pcss.io.atomic import atomic_path
 
     columns = [str(c) for c in feature_columns]
     n_in = getattr(model, "n_features_in_", None)
@@ -70,7 +46,7 @@ def save_model(path: str | Path, model, feature_columns: Sequence[str], class_na
         raise ValueError(f"model was fitted on {n_in} features, {len(columns)} column names given")
     if isinstance(neighbourhoods, str):
         neighbourhoods = [neighbourhoods]
-    nbhd = list(neighbourhoods) if neighbourhoods is not None else infer_neighbourhoods(columns)
+    nbhd = list(neighbourhoods) if neighbourhoods is not None else radius_spec(columns)
     doc = {
         "format": FORMAT, "format_version": FORMAT_VERSION, "pcss_version": pcss.__version__,
         "pipeline": model, "feature_columns": columns,

@@ -6,7 +6,6 @@ sees metres, the experiment's `class` column and the dataset's own `label` side 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -15,9 +14,10 @@ import pyarrow as pa
 
 from pcss import io
 from pcss.datasets.registry import ClassMap, Dataset
-from pcss.datasets.tiling import MANIFEST, tile_stream
+from pcss.datasets.tiling import tile_stream
+from pcss.io.tiles import MANIFEST
 from pcss.errors import CloudFormatError, ConfigError
-from pcss.io.atomic import atomic_path
+from pcss.io.atomic import write_json
 from pcss.io.kitti import LABEL_FOLDERS
 
 def convert_chunk(chunk: pa.Table, ds: Dataset, class_map: ClassMap, region: dict | None = None,
@@ -91,7 +91,7 @@ def convert_split(ds: Dataset, split: str, out_dir: str | Path, class_map: str |
     """
     if ds.format == "unknown":
         raise ConfigError(f"dataset {ds.name}: its raw format is unknown, so it cannot be converted yet; "
-                          f"see config/datasets/{ds.name}.yaml (source/notes)")
+                          f"see its registry entry, {ds.name}.yaml (source/notes)")
     cmap = ds.class_map(class_map)
     out_dir = Path(out_dir)
     chunks = _counted(iter_split(ds, split, cmap, chunk_points), progress)
@@ -137,8 +137,7 @@ def tile_frames(chunks: Iterator[tuple[Path, pa.Table]], out_dir: Path) -> dict:
     entries = [_write_frame(tile, io.concat(parts), out_dir) for tile, parts in frames.items()]
     manifest = {"format": "pcss-tiles", "version": 1, "mode": "frames",
                 "points": sum(e["points"] for e in entries), "tiles": entries}
-    with atomic_path(out_dir / MANIFEST) as tmp:
-        tmp.write_text(json.dumps(manifest, indent=1))
+    write_json(out_dir / MANIFEST, manifest, indent=1)
     return manifest
 
 

@@ -1,4 +1,9 @@
-"""The dataset registry: one YAML file per dataset in ``config/datasets``, validated on load.
+"""The dataset registry: one YAML file per dataset, validated on load.
+
+Entries are looked up by name in a search path: the folders a run config lists under
+``dataset_dirs`` (a user's own datasets), then the built-in entries shipped in the package
+(``pcss/data/datasets``). The first file ``<name>.yaml`` found wins, so a user's entry can
+also replace a built-in one.
 
 A `Dataset` says where a dataset's raw files are, how to read them (``pcss.io`` format and
 options), how to turn native coordinates into metres, which class map turns the dataset's own
@@ -12,21 +17,21 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import yaml
 
-from pcss.config import validate_against
 from pcss.errors import ConfigError
+from pcss.schema import builtin, load_schema, validate_against
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-DEFAULT_REGISTRY = REPO_ROOT / "config" / "datasets"
-DATASET_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "dataset.schema.yaml"
+BUILTIN_DATASETS = builtin("datasets")
 
-# Defaults for the environment variables dataset locations use.
-# PCSS_SHARED_DATA defaults to the shared/ folder beside the checkout, wherever the workflow runs.
-ENV_DEFAULTS = {"PCSS_SHARED_DATA": str(REPO_ROOT.parent / "shared" / "data"),
+# Defaults for the environment variables dataset locations use, relative to the working
+# directory (the workflow's: the checkout): the real samples' folder and the datasets' root.
+ENV_DEFAULTS = {"PCSS_SHARED_DATA": "resources/samples",
                 "PCSS_DATASETS_ROOT": "resources/datasets"}
+
+SearchPath = str | Path | Iterable[str | Path] | None
 
 _VAR = re.compile(r"\$\{(\w+)(?::-([^}]*))?\}")
 
@@ -119,7 +124,7 @@ class Dataset:
                 matches = [full]
             if not matches and must_exist:
                 raise ConfigError(f"dataset {self.name}: no raw file matches {full} "
-                                  f"(set the location in config/datasets/{self.name}.yaml or its environment variable)")
+                                  f"(set the location in its registry entry, {self.name}.yaml, or its environment variable)")
             found.extend(matches)
         if part.list_file:
             found.extend(self._listed(self.root / part.list_file, must_exist))
@@ -139,21 +144,38 @@ class Dataset:
         return self.splits[split]
 
 
-def _schema() -> dict:
-    with open(DATASET_SCHEMA) as fh:
-        return yaml.safe_load(fh)
+def search_path(dirs: SearchPath = None) -> list[Path]:
+    """The folders searched for entries: ``dirs`` (one folder or several) then the built-ins."""
+    if dirs is None:
+        dirs = []
+    elif isinstance(dirs, (str, Path)):
+        dirs = [dirs]
+    return [*(Path(d) for d in dirs), BUILTIN_DATASETS]
 
 
-def load_dataset(name_or_path: str | Path, registry: str | Path = DEFAULT_REGISTRY) -> Dataset:
-    """Load and validate one dataset description, by name (in `registry`) or by path."""
+def entry_path(name: str, dirs: SearchPath = None) -> Path:
+    """The file of dataset ``name``: the first ``<name>.yaml`` along the search path."""
+    folders = search_path(dirs)
+    for folder in folders:
+        path = folder / f"{name}.yaml"
+        if path.is_file():
+            return path
+    raise ConfigError(f"unknown dataset {name!r}: no {name}.yaml in {[str(f) for f in folders]} "
+                      f"(known: {available(dirs)})")
+
+
+def load_dataset(name_or_path: str | Path, dirs: SearchPath = None) -> Dataset:
+    """Load and validate one dataset description, by name (along ``search_path(dirs)``) or by
+    the path of its YAML file."""
     path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = Path(registry) / f"{name_or_path}.yaml"
-    if not path.is_file():
-        raise ConfigError(f"unknown dataset {name_or_path!r}: {path} does not exist")
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ConfigError(f"unknown dataset {name_or_path!r}: {path} does not exist")
+    else:
+        path = entry_path(str(name_or_path), dirs)
     with open(path) as fh:
         doc = yaml.safe_load(fh)
-    validate_against(_schema(), doc, str(path))
+    validate_against(load_schema("dataset"), doc, str(path))
     if doc["name"] != path.stem:
         raise ConfigError(f"{path}: name {doc['name']!r} differs from the file name")
     return _build(doc, path)
@@ -185,5 +207,6 @@ def _build(doc: dict, path: Path) -> Dataset:
     )
 
 
-def available(registry: str | Path = DEFAULT_REGISTRY) -> list[str]:
-    return sorted(p.stem for p in Path(registry).glob("*.yaml"))
+def available(dirs: SearchPath = None) -> list[str]:
+    """Every dataset name along the search path."""
+    return sorted({p.stem for folder in search_path(dirs) for p in folder.glob("*.yaml")})

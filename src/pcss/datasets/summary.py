@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from pcss.datasets.tiling import tile_paths
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import metadata
+from pcss.io.tiles import core_mask, tile_paths
 
 FIELDS = ["dataset", "split", "label", "label_name", "class", "class_name", "points"]
 
@@ -25,7 +25,7 @@ def class_counts(tiles_dir: str | Path, dataset: str, split: str) -> list[dict]:
         present = set(pq.read_schema(path).names)
         table = pq.read_table(path, columns=[c for c in ("label", "class", "core") if c in present])
         meta = meta or metadata(table)
-        core = table.column("core").to_numpy().astype(bool)
+        core = core_mask(table)
         n = int(core.sum())
         label = table.column("label").to_numpy()[core] if "label" in table.column_names else np.full(n, -1)
         cls = table.column("class").to_numpy()[core] if "class" in table.column_names else np.full(n, -1)

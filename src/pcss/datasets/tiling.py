@@ -29,7 +29,6 @@ part files in a hidden ``out_dir/.tiling-*`` folder, which is removed whatever h
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import re
 import shutil
@@ -42,16 +41,14 @@ import pyarrow as pa
 import pyarrow.ipc as ipc
 
 from pcss.errors import CloudFormatError
-from pcss.io.atomic import atomic_path
+from pcss.io.atomic import write_json
 from pcss.io.canonical import metadata, validate, with_metadata
 from pcss.io.parquet import read_parquet, write_parquet
+from pcss.io.tiles import MANIFEST, RESERVED, core_mask
 
-__all__ = ["TileGrid", "tile_stream", "tile_file", "stitch", "core_mask", "read_manifest",
-           "tile_paths", "MANIFEST", "DEFAULT_FLUSH_POINTS"]
+__all__ = ["TileGrid", "tile_stream", "tile_file", "stitch", "DEFAULT_FLUSH_POINTS"]
 
-MANIFEST = "manifest.json"
 DEFAULT_FLUSH_POINTS = 2_000_000
-RESERVED = ("point_index", "core")
 _TILE_FILE = re.compile(r"^-?\d+_-?\d+\.parquet$")
 # Tile keys pack (ix, iy) into one int64 so a chunk is grouped by one sort.
 _HALF = 2 ** 31
@@ -105,13 +102,6 @@ def _key(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
 
 def _unkey(key: int) -> tuple[int, int]:
     return int(key) >> 32, (int(key) & 0xFFFFFFFF) - _HALF
-
-
-def core_mask(table: pa.Table) -> np.ndarray:
-    """Boolean mask of a tile's core rows."""
-    if "core" not in table.column_names:
-        raise CloudFormatError(None, "table has no 'core' column: not a tile written by pcss tiling")
-    return table.column("core").to_numpy().astype(bool)
 
 
 # --- streaming ----------------------------------------------------------------------------------
@@ -331,8 +321,7 @@ def tile_stream(chunks: Iterable[pa.Table], out_dir: str | Path, size: float, bu
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     manifest = _manifest(grid, float(buffer), meta, stats, spill, tiles)
-    with atomic_path(out_dir / MANIFEST) as tmp:
-        tmp.write_text(json.dumps(manifest, indent=1))
+    write_json(out_dir / MANIFEST, manifest, indent=1)
     _remove_stale(out_dir, {t["file"] for t in tiles})
     return manifest
 
@@ -411,19 +400,6 @@ def tile_file(path: str | Path, out_dir: str | Path, size: float, buffer: float,
 # --- reading back -------------------------------------------------------------------------------
 
 
-def read_manifest(out_dir: str | Path) -> dict:
-    """The manifest of a complete tiled folder (CloudFormatError when absent: incomplete)."""
-    path = Path(out_dir) / MANIFEST
-    if not path.is_file():
-        raise CloudFormatError(path, "no tiling manifest: the folder is missing or was not finished")
-    return json.loads(path.read_text())
-
-
-def tile_paths(out_dir: str | Path) -> list[Path]:
-    """The tile files of a complete tiled folder, in manifest order."""
-    return [Path(out_dir) / t["file"] for t in read_manifest(out_dir)["tiles"]]
-
-
 def stitch(tiles: Iterable[str | Path | pa.Table]) -> pa.Table:
     """The original cloud from its tiles: core rows only, in point_index order, without the
     tiling columns; metadata of the source (the first tile's, less its "tile" entry).
@@ -433,6 +409,9 @@ def stitch(tiles: Iterable[str | Path | pa.Table]) -> pa.Table:
     cores, meta = [], None
     for tile in tiles:
         table = tile if isinstance(tile, pa.Table) else read_parquet(tile)
+        if not set(RESERVED) <= set(table.column_names):
+            raise CloudFormatError(None if isinstance(tile, pa.Table) else tile,
+                                   f"not a tile written by pcss tiling (no {list(RESERVED)} columns)")
         if meta is None:
             meta = {k: v for k, v in metadata(table).items() if k != "tile"}
         cores.append(table.filter(pa.array(core_mask(table))).replace_schema_metadata(None))

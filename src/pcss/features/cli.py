@@ -12,8 +12,8 @@ from pcss.errors import ConfigError
 from pcss.features.compute import compute_features
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
+from pcss.io.units import UNITS_TO_METRES
 
-UNITS_TO_METRES = {"m": 1.0, "foot": 0.3048, "us_survey_foot": 1200 / 3937}
 
 
 def add_features_parser(subparsers) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import pyarrow as pa
 
 from pcss.features import kernels, registry
+from pcss.features.columns import column, count_column, spec_columns
 from pcss.features.neighbourhoods import Neighbourhood
 
 CHUNK = 1 << 16   # query points per chunk of primitives (5 scales: 33 MB of float64)
@@ -48,15 +49,7 @@ def _dynamic(chunk: int):
 
 def column_names(spec: Neighbourhood | str, features=None) -> list[str]:
     """Output columns in order: point features, then per scale its count and its features."""
-    spec = Neighbourhood.parse(spec)
-    names = registry.resolve(features)
-    point = [n for n in names if registry.BY_NAME[n].kind == "point"]
-    nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
-    cols = list(point)
-    for scale in spec.scales:
-        cols.append(f"neighbours_{scale}")
-        cols.extend(f"{n}_{scale}" for n in nbhd)
-    return cols
+    return spec_columns(spec, features)
 
 
 def _check_xyz(xyz) -> np.ndarray:
@@ -231,9 +224,9 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
         counts, feats = _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress)
     row = 0
     for s, scale in enumerate(spec.scales):
-        out[f"neighbours_{scale}"] = counts[s]
+        out[count_column(scale)] = counts[s]
         for name in nbhd:
-            out[f"{name}_{scale}"] = feats[row]
+            out[column(name, scale)] = feats[row]
             row += 1
     return out
 

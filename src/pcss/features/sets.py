@@ -6,9 +6,9 @@ import json
 from pathlib import Path
 from typing import Iterable
 
-from pcss.datasets.tiling import tile_paths
 from pcss.errors import CloudFormatError
-from pcss.io.atomic import atomic_path
+from pcss.io.atomic import write_json
+from pcss.io.tiles import tile_paths
 
 
 def write_feature_manifest(tiles_dir: str | Path, feature_paths: Iterable[str | Path],
@@ -21,12 +21,14 @@ def write_feature_manifest(tiles_dir: str | Path, feature_paths: Iterable[str | 
             raise CloudFormatError(tile, "no feature table for this tile")
         pairs.append({"tile": str(tile), "features": by_stem[tile.stem]})
     manifest = {"tiles": pairs}
-    with atomic_path(out) as tmp:
-        tmp.write_text(json.dumps(manifest, indent=1))
+    write_json(out, manifest, indent=1)
     return manifest
 
 
 def read_feature_manifest(path: str | Path) -> tuple[list[str], list[str]]:
     """(feature table paths, tile paths), row-aligned pairs in tile order."""
-    pairs = json.loads(Path(path).read_text())["tiles"]
-    return [p["features"] for p in pairs], [p["tile"] for p in pairs]
+    try:
+        pairs = json.loads(Path(path).read_text())["tiles"]
+        return [p["features"] for p in pairs], [p["tile"] for p in pairs]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CloudFormatError(path, f"not a readable feature manifest ({exc})") from exc

@@ -15,6 +15,7 @@ from pcss.errors import ConfigError
 from pcss.features.compute import feature_table
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.io import canonical
+from pcss.io.tiles import core_mask
 
 NOT_COMPUTED = -1
 
@@ -29,13 +30,6 @@ def check_buffer(spec: Neighbourhood | str, buffer: float, where: str = "") -> N
         raise ConfigError(f"{where}neighbourhood {spec} reaches {reach:g} m but the tiles' buffer is "
                           f"{buffer:g} m: results at tile edges would differ from the whole cloud's; "
                           f"raise tiling.buffer in the dataset's registry entry")
-
-
-def core_mask(tile: pa.Table) -> np.ndarray:
-    """The tile's own points (all of them for a tile without a ``core`` column)."""
-    if "core" in tile.column_names:
-        return tile.column("core").to_numpy().astype(bool)
-    return np.ones(tile.num_rows, dtype=bool)
 
 
 def tile_feature_table(tile: pa.Table, spec: Neighbourhood | str, features=None,

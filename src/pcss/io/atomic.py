@@ -7,10 +7,12 @@ complete, and never clobbers a good file that was already there.
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Iterator
+from typing import Any, Iterator, Mapping
 
 
 @contextlib.contextmanager
@@ -41,3 +43,30 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def json_safe(value: Any) -> Any:
+    """JSON-safe copy: numpy to Python, NaN/inf to None, tuples to lists, paths to strings."""
+    import numpy as np
+
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def write_json(path: str | Path, document: Any, indent: int = 2) -> Path:
+    """Write ``document`` as JSON atomically (``json_safe`` first, so NaN is ``null``)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(json_safe(document), indent=indent, allow_nan=False) + "\n")
+    return path

@@ -19,6 +19,8 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from pcss.report.ranking_figures import save_figure
+from pcss.report.tables import method_key, support_key
+from pcss.results.run import run_of
 
 SCORES = ("precision", "recall", "f1")
 SCORE_TITLES = {"precision": "Precision", "recall": "Recall", "f1": "F1 score"}
@@ -53,32 +55,27 @@ def class_colours(class_names: Sequence[str]) -> list[str]:
 # --------------------------------------------------------------------------- Figures 2.12-2.15
 
 def _prf_values(metrics: Iterable[Mapping[str, Any]]):
-    """{(class, score): {(classifier, support): value %}}, the classes, classifiers, supports."""
-    from pcss.classic.classifiers import CLASSIFIERS, canonical_name
-    from pcss.report.tables import _run, _support_key, support_label
-
+    """{(class, score): {(method, support): value %}}, the classes, methods (id -> label),
+    supports."""
     values: dict = {}
-    classes, classifiers, supports = [], [], []
+    classes, classifiers, supports = [], {}, []
     for m in metrics:
-        run = _run(m)
-        clf, sup = canonical_name(run["classifier"]), support_label(run["scale"])
-        classifiers += [clf] if clf not in classifiers else []
+        run = run_of(m, "metrics document")
+        clf, sup = run["method"], run["variant_label"]
+        classifiers.setdefault(clf, run["method_label"])
         supports += [sup] if sup not in supports else []
         for cname, per in (m.get("per_class") or {}).items():
             classes += [cname] if cname not in classes else []
             for score in SCORES:
                 v = per.get(score)
                 values.setdefault((cname, score), {})[(clf, sup)] = np.nan if v is None else 100 * v
-    order = {n: i for i, n in enumerate(CLASSIFIERS)}
-    classifiers.sort(key=lambda c: order.get(c, len(order)))
-    supports.sort(key=_support_key)
+    classifiers = dict(sorted(classifiers.items(), key=lambda kv: method_key(kv[0])))
+    supports.sort(key=support_key)
     return values, classes, classifiers, supports
 
 
 def prf_figure(metrics: Iterable[Mapping[str, Any]], title: str = ""):
     """Precision / recall / F1 (%) of one test area: rows = classes, columns = scores."""
-    from pcss.classic.classifiers import CLASSIFIERS
-
     values, classes, classifiers, supports = _prf_values(list(metrics))
     if not classes:
         raise ValueError("no per-class scores in the metrics given")
@@ -95,8 +92,7 @@ def prf_figure(metrics: Iterable[Mapping[str, Any]], title: str = ""):
                 heights = [cell.get((c, sup), np.nan) for c in classifiers]
                 ax.bar(x + (k - (len(supports) - 1) / 2) * width, heights, width,
                        color=colours[k], label=sup)
-            ax.set_xticks(x, [CLASSIFIERS[c].label if c in CLASSIFIERS else c for c in classifiers],
-                          fontsize=8)
+            ax.set_xticks(x, list(classifiers.values()), fontsize=8)
             ax.set_ylim(0, 100)
             ax.grid(axis="y", linewidth=0.4, alpha=0.5)
             ax.set_title(f"{cname.replace('_', ' ')}: {SCORE_TITLES[score]}", fontsize=9)
@@ -117,16 +113,10 @@ def _support_colours(n: int) -> list:
 
 # --------------------------------------------------------------------------- Figure 2.16
 
-def _bare(column: str) -> str:
-    from pcss.classic.model_io import split_column
-
-    feature, _ = split_column(column)
-    return feature.replace("_", " ")
-
-
 def importance_figure(importances: Sequence[Mapping[str, Any]], kind: str = "impurity",
                       title: str = ""):
-    """One horizontal ranked bar chart per support, from ``rf_importance`` dicts.
+    """One horizontal ranked bar chart per support, from importance documents
+    (``pcss.results.importance``).
 
     ``kind``: ``impurity`` (mean decrease in impurity, as the thesis) or ``permutation``
     (mean accuracy drop, with its standard deviation as error bars).
@@ -141,10 +131,11 @@ def importance_figure(importances: Sequence[Mapping[str, Any]], kind: str = "imp
         values = {c: (v["mean"], v["std"]) if isinstance(v, Mapping) else (v, 0.0)
                   for c, v in imp[kind].items()}
         ranked = sorted(values, key=lambda c: values[c][0])   # smallest at the bottom
+        bare = dict(zip(imp["columns"], imp["features"]))
         ax.barh(range(len(ranked)), [values[c][0] for c in ranked],
                 xerr=[values[c][1] for c in ranked] if kind == "permutation" else None,
                 color="#4e79a7")
-        ax.set_yticks(range(len(ranked)), [_bare(c) for c in ranked], fontsize=8)
+        ax.set_yticks(range(len(ranked)), [bare[c].replace("_", " ") for c in ranked], fontsize=8)
         ax.set_title(_support_title(imp), fontsize=9)
         ax.set_xlabel("mean decrease in impurity" if kind == "impurity" else "accuracy drop",
                       fontsize=8)
@@ -154,9 +145,7 @@ def importance_figure(importances: Sequence[Mapping[str, Any]], kind: str = "imp
 
 
 def _support_title(imp: Mapping[str, Any]) -> str:
-    from pcss.report.tables import support_label
-
-    return support_label(imp["scale"]) if imp.get("scale") else ""
+    return run_of(imp, "importance document")["variant_label"]
 
 
 # --------------------------------------------------------------------------- Figures 2.6-2.11
@@ -230,16 +219,8 @@ def best_and_worst(metrics: Iterable[Mapping[str, Any]]) -> tuple[Mapping, Mappi
 
 def run_title(m: Mapping[str, Any]) -> str:
     """``RF, R3 (OA 93.12%)``: a panel title in the thesis's words."""
-    from pcss.classic.classifiers import CLASSIFIERS, canonical_name
-    from pcss.errors import ConfigError
-    from pcss.report.tables import _run, support_label
-
-    run = _run(m)
-    try:
-        label = CLASSIFIERS[canonical_name(run["classifier"])].label
-    except ConfigError:   # a deep model's name: shown as given
-        label = str(run["classifier"])
-    return f"{label}, {support_label(run['scale'])} (OA {100 * m['overall_accuracy']:.2f}%)"
+    run = run_of(m, "metrics document")
+    return f"{run['method_label']}, {run['variant_label']} (OA {100 * m['overall_accuracy']:.2f}%)"
 
 
 def write_figure(fig, path: str | Path, formats: Sequence[str] = ("png", "svg"), dpi: int = 150) -> list[Path]:

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from pcss.io.atomic import atomic_path
+from pcss.results.ranking import ranked
 
 SELECTED = "#f28e2b"   # orange: "Selected features are marked as orange"
 OTHER = "#4e79a7"
@@ -64,21 +65,20 @@ def save_figure(fig, path: str | Path, formats: Sequence[str] = ("png", "svg"), 
     return written
 
 
-def write_ranking_figures(rankings: Mapping[str, object], selections: Mapping[str, object],
-                          out_dir: str | Path, dataset: str, *, suffix: str | None = None,
-                          formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+def write_ranking_figures(rankings: Mapping[str, Mapping[str, float]],
+                          selections: Mapping[str, Mapping], out_dir: str | Path, dataset: str, *,
+                          suffix: str | None = None, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
     """One figure per scorer: ``<out_dir>/<dataset>_<method>.<fmt>``; returns the files written.
 
-    `rankings`: method -> Scores (or {feature: score}); `selections`: method -> Selection
-    (a scorer without one is drawn with nothing highlighted and no threshold).
+    `rankings`: method -> {feature: score}; `selections`: method -> a selection as
+    ``pcss.results.ranking.read_selections`` gives it (a scorer without one is drawn with
+    nothing highlighted and no threshold).
     """
-    from pcss.selection.select import ranked_scores
-
     written = []
     for method, scores in rankings.items():
         sel = selections.get(method)
-        ranked = sel.ranked if sel is not None else ranked_scores(scores)
-        fig = ranking_figure(ranked, sel.selected if sel else (), sel.threshold if sel else None,
+        order = sel["ranked"] if sel is not None else ranked(scores)
+        fig = ranking_figure(order, sel["selected"] if sel else (), sel["threshold"] if sel else None,
                              f"{dataset}: {TITLES.get(method, method)}", suffix,
                              UNITS.get(method, "importance"))
         written += save_figure(fig, Path(out_dir) / f"{dataset}_{method}", formats)

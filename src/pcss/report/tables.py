@@ -8,8 +8,9 @@
 - Table 2.9: train and test seconds per classifier (rows Train_<dataset>, Test_<area>).
 
 Every regenerated value ``run`` stands beside the thesis's value ``thesis`` and ``diff`` =
-run - thesis. Inputs are metrics documents (``pcss.metrics``) whose ``run`` holds dataset,
-test_area, scale and classifier, and the reference CSVs in ``config/reference/``.
+run - thesis. Inputs are metrics documents (``pcss.results.metrics``; rows are their run's
+``variant_label``, columns their ``method`` with its ``method_label``, areas their ``split``),
+and the reference CSVs shipped in ``pcss/data/reference/``.
 
 Which run goes into which thesis table is a list of *sections* (config ``report:
 thesis_tables``; ``DEFAULT_SECTIONS`` otherwise): ``{dataset, test_area, table, demo}``. A demo
@@ -27,10 +28,11 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from pcss.config import REPO_ROOT
 from pcss.errors import ConfigError
+from pcss.results.run import run_of
+from pcss.schema import builtin
 
-REFERENCE_DIR = REPO_ROOT / "config" / "reference"
+REFERENCE_DIR = builtin("reference")
 PARTS = ("run", "thesis", "diff")
 
 
@@ -98,52 +100,44 @@ def _table(table: str) -> ThesisTable:
 
 
 def _run(m: Mapping[str, Any]) -> dict[str, Any]:
-    run = dict(m.get("run") or {})
-    if "classifier" not in run and "model" in run:
-        run["classifier"] = run["model"]
-    missing = [k for k in ("dataset", "scale", "classifier") if run.get(k) is None]
-    if missing:
-        raise ValueError(f"metrics document lacks run field(s) {missing}: {run}")
-    return run
+    return run_of(m, "metrics document")
 
 
-def support_label(scale: Any) -> str:
-    """``r1.5`` / ``1.5`` -> ``R1.5`` (the thesis's support names)."""
-    from pcss.classic.data import scale_name
-
-    s = scale_name(scale)
-    return s[0].upper() + s[1:]
-
-
-def _support_key(label: str) -> tuple:
+def support_key(label: str) -> tuple:
+    """Sort key of support labels: R0.5 < R1 < R1.5 ..., then any other label by name."""
     try:
         return (0, float(label[1:]))
     except ValueError:
         return (1, label)
 
 
-def _classifier(name: str) -> str:
-    from pcss.classic.classifiers import canonical_name
-
-    return canonical_name(name)
+# The thesis's column order (Tables 2.3-2.6): LDA RF GNB LR MLP DT SGD KNN, by method id.
+THESIS_ORDER = tuple(dict.fromkeys(THESIS_COLUMNS.values()))
 
 
-def _label(name: str, table_kind: str = "oa") -> str:
-    from pcss.classic.classifiers import CLASSIFIERS
+def method_key(method: str) -> tuple:
+    """Sort key of method ids: the thesis's order, then any other method by name."""
+    return (THESIS_ORDER.index(method), "") if method in THESIS_ORDER else (len(THESIS_ORDER), method)
 
-    spec = CLASSIFIERS.get(name)
-    if spec is None:
-        return name.upper()
-    return "SVM" if (spec.name == "svm" and table_kind == "times") else spec.label
+
+def _labels(metrics: Iterable[Mapping[str, Any]], table_kind: str = "oa") -> dict[str, str]:
+    """method id -> its column head: the documents' method_label (Table 2.9 prints the SGD
+    classifier as SVM)."""
+    out = {}
+    for m in metrics:
+        run = _run(m)
+        out[run["method"]] = "SVM" if (run["method"] == "svm" and table_kind == "times") \
+            else run["method_label"]
+    return out
 
 
 def select(metrics: Iterable[Mapping[str, Any]], dataset: str,
            test_area: str | None = None) -> list[Mapping[str, Any]]:
-    """The metrics of one dataset (and test area, when given)."""
+    """The metrics of one dataset (and test split, when given)."""
     out = []
     for m in metrics:
         run = _run(m)
-        if run["dataset"] == dataset and (test_area is None or run.get("test_area") == test_area):
+        if run["dataset"] == dataset and (test_area is None or run.get("split") == test_area):
             out.append(m)
     return out
 
@@ -164,20 +158,22 @@ def oa_table(metrics: Iterable[Mapping[str, Any]], table: str = "2.3",
     """
     spec = _table(table)
     ref = load_reference(spec.id) if reference is None else reference
+    metrics = list(metrics)
+    labels = _labels(metrics)
     runs: dict[tuple[str, str], float] = {}
     for m in metrics:
         run = _run(m)
-        cell = (support_label(run["scale"]), _classifier(run["classifier"]))
+        cell = (run["variant_label"], run["method"])
         if cell in runs:
             raise ValueError(f"two metrics documents for support {cell[0]}, classifier {cell[1]} "
-                             f"of dataset {run['dataset']!r}, test area {run.get('test_area')!r}")
+                             f"of dataset {run['dataset']!r}, test area {run.get('split')!r}")
         runs[cell] = _pct(m.get("overall_accuracy"))
     ref_cols = {THESIS_COLUMNS.get(c, c.lower()): c for c in ref.columns}
     classifiers = list(dict.fromkeys([*ref_cols, *(c for _, c in sorted(runs))]))
-    supports = sorted(set(ref.index) | {s for s, _ in runs}, key=_support_key)
+    supports = sorted(set(ref.index) | {s for s, _ in runs}, key=support_key)
     data = {}
     for clf in classifiers:
-        label = _label(clf)
+        label = labels.get(clf) or ref_cols.get(clf) or clf.upper()
         thesis = [ref.at[s, ref_cols[clf]] if clf in ref_cols and s in ref.index else np.nan
                   for s in supports]
         mine = [runs.get((s, clf), np.nan) for s in supports]
@@ -216,8 +212,7 @@ def f1_table(metrics: Iterable[Mapping[str, Any]], table: str = "2.7",
     f1 = {c: _pct((best.get("per_class") or {}).get(c, {}).get("f1")) for c in classes}
     row = {**f1, "average_f1": float(np.nanmean(list(f1.values()))) if f1 else np.nan,
            "overall_accuracy": _pct(best.get("overall_accuracy"))}
-    name = label or (f"This run ({_label(_classifier(run['classifier']))}, "
-                     f"{support_label(run['scale'])})")
+    name = label or f"This run ({run['method_label']}, {run['variant_label']})"
     missing = [c for c in row if c not in df.columns]   # a demo's own classes: before the means
     df = df.reindex(columns=[*(c for c in df.columns if c not in ("average_f1", "overall_accuracy")),
                              *missing, "average_f1", "overall_accuracy"])
@@ -242,13 +237,15 @@ def times_table(metrics: Iterable[Mapping[str, Any]], sections: Sequence[Mapping
     """
     ref = load_reference("2.9") if reference is None else reference
     sections = list(DEFAULT_SECTIONS if sections is None else sections)
+    metrics = list(metrics)
+    labels = _labels(metrics, "times")
     cells: dict[tuple[str, str, str], dict[str, list[float]]] = {}
     for m in metrics:
         run = _run(m)
         sec = section_for(run, sections)
         if sec is None:
             continue
-        clf = _classifier(run["classifier"])
+        clf = run["method"]
         for row, key in zip(_time_rows(_table(sec["table"]), sec, run), ("train_seconds", "test_seconds")):
             if m.get(key) is not None:
                 cells.setdefault(row, {}).setdefault(clf, []).append(float(m[key]))
@@ -260,7 +257,7 @@ def times_table(metrics: Iterable[Mapping[str, Any]], sections: Sequence[Mapping
         mine = [statistics.median(cells[r][clf]) if clf in cells[r] else np.nan for r in rows]
         thesis = [ref.at[(p, t), ref_cols[clf]] if clf in ref_cols and (p, t) in ref.index
                   else np.nan for p, _, t in rows]
-        label = _label(clf, "times")
+        label = labels.get(clf) or ref_cols.get(clf) or clf.upper()
         data[(label, "run")] = mine
         data[(label, "thesis")] = thesis
         data[(label, "diff")] = np.subtract(mine, np.asarray(thesis, float))
@@ -276,7 +273,7 @@ def _time_rows(spec: ThesisTable, section: Mapping[str, Any], run: Mapping[str, 
     the run's own dataset / area for a demo one."""
     if not section.get("demo"):
         return ("train", spec.train_row, spec.train_row), ("test", spec.test_row, spec.test_row)
-    area = run.get("test_area") or "test"
+    area = run.get("split") or "test"
     return (("train", run["dataset"], spec.train_row),
             ("test", f"{run['dataset']}/{area}", spec.test_row))
 
@@ -284,10 +281,11 @@ def _time_rows(spec: ThesisTable, section: Mapping[str, Any], run: Mapping[str, 
 # --------------------------------------------------------------------------- sections
 
 def section_for(run: Mapping[str, Any], sections: Sequence[Mapping[str, Any]]) -> Mapping[str, Any] | None:
-    """The first section matching the run's dataset and test area (None: matches any area)."""
+    """The first section matching the run's dataset and test split (a section without
+    test_area matches any split)."""
     for sec in sections:
         if sec.get("dataset") == run.get("dataset") and \
-                sec.get("test_area") in (None, run.get("test_area")):
+                sec.get("test_area") in (None, run.get("split")):
             return sec
     return None
 
@@ -329,10 +327,10 @@ def report_tables(metrics: Iterable[Mapping[str, Any]],
     for m in metrics:
         run = _run(m)
         if section_for(run, sections) is not None:
-            groups.setdefault((run["dataset"], run.get("test_area")), []).append(m)
+            groups.setdefault((run["dataset"], run.get("split")), []).append(m)
     out = {}
     for (dataset, area), group in groups.items():
-        sec = section_for({"dataset": dataset, "test_area": area}, sections)
+        sec = section_for({"dataset": dataset, "split": area}, sections)
         spec = _table(sec["table"])
         tag = f"{dataset}_{area}" if area else dataset
         ref = load_reference(spec.id, reference_dir)

@@ -2,8 +2,9 @@
 
     pcss rank FEATURES.parquet --label class --method ig,chi2,relieff,rf --out scores.json
 
-Scores every column but the label (or those ``--features`` names) and writes one JSON object,
-method -> {feature -> score}. The label may come from a row-aligned cloud tile
+Scores every column but the label (or those ``--features`` names) and writes a scores document
+(``pcss.results.ranking``: ``{"format": "pcss-scores", "format_version": 1, "scores": {method ->
+{feature -> score}}}``). The label may come from a row-aligned cloud tile
 (``--labels-from TILE.parquet``) when the feature table has none; scorer settings come from a
 subsets config (``--config``) or the scorers' defaults.
 """

@@ -1,6 +1,7 @@
-"""The ranking/subset config of one dataset (config/subsets/<name>.yaml), loaded and checked.
+"""The ranking/subset config of one dataset, loaded and checked: a built-in one by name
+(``pcss/data/subsets/<name>.yaml``) or a user's file by path.
 
-Schema: workflow/schemas/subsets.schema.yaml. Beyond the schema, every subset term and every
+Schema: the built-in ``subsets`` schema. Beyond the schema, every subset term and every
 scorer setting is checked here, so a typo fails at load time with the key's path, not in a job.
 """
 
@@ -12,11 +13,11 @@ from typing import Any, Mapping
 
 import yaml
 
-from pcss.config import REPO_ROOT, validate_against
 from pcss.errors import ConfigError
+from pcss.features.columns import column, scale_of
+from pcss.schema import builtin, load_schema, validate_against
 
-SUBSETS_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "subsets.schema.yaml"
-SUBSETS_DIR = REPO_ROOT / "config" / "subsets"
+BUILTIN_SUBSETS = builtin("subsets")
 
 # Chapter 4's feature space: eqs. 4.5-4.13 on the 100 nearest points within 0.5 m (4.4.6).
 CHAPTER4_NEIGHBOURHOOD = "k100-d0.5"
@@ -45,7 +46,7 @@ class SubsetsConfig:
 
     def column_of(self, feature: str) -> str:
         """Feature-table column of a bare feature name (planarity -> planarity_k100)."""
-        return f"{feature}_{self.column_suffix}"
+        return column(feature, self.column_suffix)
 
     @property
     def feature_columns(self) -> tuple[str, ...]:
@@ -58,18 +59,17 @@ class SubsetsConfig:
 
 def column_suffix_of(neighbourhood: str, where: str) -> str:
     """k100-d0.5 -> k100, m30-d0.5 -> m30, r0.5 -> r0.5; several radii need an explicit suffix."""
-    if "-d" in neighbourhood:
-        return neighbourhood.split("-d", 1)[0]
-    if "-" not in neighbourhood:
-        return neighbourhood
-    raise ConfigError(f"{where}: neighbourhood {neighbourhood!r} has several scales; set column_suffix")
+    try:
+        return scale_of(neighbourhood)
+    except (ConfigError, ValueError) as exc:
+        raise ConfigError(f"{where}: {exc}; set column_suffix") from None
 
 
 def load_subsets_config(path: str | Path) -> SubsetsConfig:
-    """Read, validate and cross-check a subsets YAML (a bare name means config/subsets/<name>.yaml)."""
+    """Read, validate and cross-check a subsets YAML (a bare name means the built-in one)."""
     path = Path(path)
     if not path.suffix and not path.exists():
-        path = SUBSETS_DIR / f"{path}.yaml"
+        path = BUILTIN_SUBSETS / f"{path}.yaml"
     try:
         with open(path) as fh:
             document = yaml.safe_load(fh)
@@ -81,9 +81,7 @@ def load_subsets_config(path: str | Path) -> SubsetsConfig:
 
 
 def subsets_config_from_dict(document: Any, where: str = "subsets config") -> SubsetsConfig:
-    with open(SUBSETS_SCHEMA) as fh:
-        schema = yaml.safe_load(fh)
-    validate_against(schema, document, where)
+    validate_against(load_schema("subsets"), document, where)
     doc = dict(document)
     neighbourhood = doc.get("neighbourhood", CHAPTER4_NEIGHBOURHOOD)
     config = SubsetsConfig(

@@ -15,6 +15,7 @@ import numpy as np
 import pyarrow as pa
 
 from pcss.errors import CloudFormatError
+from pcss.results.ranking import ranked
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +54,7 @@ class Scores:
 
     def ranked(self) -> list[tuple[str, float]]:
         """Features by descending score; ties by name so the order never depends on dict order."""
-        return sorted(self.scores.items(), key=lambda kv: (-kv[1], kv[0]))
+        return ranked(self.scores)
 
     def summary(self) -> dict[str, Any]:
         return {"method": self.method, "points": self.points, "undefined": self.undefined,

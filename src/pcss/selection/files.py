@@ -7,7 +7,6 @@ job would take as complete.
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -17,8 +16,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pcss.errors import CloudFormatError
-from pcss.io.atomic import atomic_path
+from pcss.features.reader import read_tile_points
+from pcss.io.atomic import atomic_path, write_json
 from pcss.io.canonical import metadata, with_metadata
+from pcss.results.ranking import read_scores, write_scores
 from pcss.selection.config import SubsetsConfig
 from pcss.selection.data import Scores
 from pcss.selection.select import Selection
@@ -29,49 +30,28 @@ log = logging.getLogger(__name__)
 
 def read_scoring_inputs(feature_paths: Sequence[str | Path], cloud_paths: Sequence[str | Path],
                         columns: Sequence[str], label: str = "class") -> tuple[pa.Table, np.ndarray]:
-    """The feature columns of several tiles stacked, and the classes from their cloud tiles.
-
-    Each feature table must have as many rows as its cloud tile (they are row-aligned).
-    """
+    """The feature columns of the core points of several tiles stacked, and their classes
+    (``pcss.features.reader``: each feature table row-aligned with its cloud tile)."""
     if len(feature_paths) != len(cloud_paths):
         raise CloudFormatError(None, f"{len(feature_paths)} feature tables but {len(cloud_paths)} cloud tiles")
-    tables, classes = [], []
-    for feat_path, cloud_path in zip(feature_paths, cloud_paths):
-        feat, _ = _read(feat_path, columns, "feature table")
-        cloud, _ = _read(cloud_path, [label], "cloud tile")
-        if feat.num_rows != cloud.num_rows:
-            raise CloudFormatError(feat_path, f"feature table has {feat.num_rows} rows, "
-                                              f"cloud tile {cloud_path} has {cloud.num_rows}")
-        tables.append(feat.replace_schema_metadata(None))
-        classes.append(cloud.column(label).to_numpy(zero_copy_only=False))
-    if not tables:
+    points = [read_tile_points(f, c, columns, label=label) for f, c in zip(feature_paths, cloud_paths)]
+    if not points:
         raise CloudFormatError(None, "no tiles to score")
-    return pa.concat_tables(tables), np.concatenate(classes)
-
-
-def write_json(path: str | Path, document: Any) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(document, indent=1, sort_keys=False) + "\n")
+    return pa.concat_tables([p.table() for p in points]), np.concatenate([p.classes for p in points])
 
 
 def scores_document(rankings: Mapping[str, Scores | Mapping[str, float]]) -> dict[str, dict[str, float]]:
-    """method -> {feature -> score}: the format of ``pcss rank --out``."""
+    """method -> {feature -> score}: the body of a scores document (``pcss.results.ranking``)."""
     return {m: dict(r.scores if isinstance(r, Scores) else r) for m, r in rankings.items()}
 
 
 def write_scores_json(path: str | Path, rankings: Mapping[str, Scores | Mapping[str, float]]) -> None:
-    write_json(path, scores_document(rankings))
+    write_scores(path, scores_document(rankings))
 
 
 def read_scores_json(path: str | Path) -> dict[str, dict[str, float]]:
-    """Read a scores JSON back (method -> {feature -> score})."""
-    try:
-        document = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
-        raise CloudFormatError(path, f"not a readable scores JSON ({exc})") from exc
-    if not isinstance(document, dict) or not all(isinstance(v, dict) for v in document.values()):
-        raise CloudFormatError(path, "expected an object of method -> {feature -> score}")
-    return {m: {f: float(s) for f, s in v.items()} for m, v in document.items()}
+    """Read a scores document back (method -> {feature -> score})."""
+    return read_scores(path)
 
 
 def subsets_document(config: SubsetsConfig, resolved: Mapping[str, ResolvedSubset],
@@ -93,7 +73,7 @@ def subsets_document(config: SubsetsConfig, resolved: Mapping[str, ResolvedSubse
 def write_subsets_json(path: str | Path, config: SubsetsConfig, resolved: Mapping[str, ResolvedSubset],
                        selections: Mapping[str, Selection], rankings: Mapping[str, Scores] | None = None,
                        notes: Sequence[str] = ()) -> None:
-    write_json(path, subsets_document(config, resolved, selections, rankings, notes))
+    write_json(path, subsets_document(config, resolved, selections, rankings, notes), indent=1)
 
 
 def _read(table_or_path: pa.Table | str | Path, columns: Sequence[str], what: str) -> tuple[pa.Table, Any]:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from pcss.errors import ConfigError
+from pcss.results.ranking import ranked
 from pcss.selection.data import Scores
 
 MODES = ("threshold", "top_k", "largest_gap")
@@ -41,9 +42,7 @@ class Selection:
 
 
 def ranked_scores(scores: Scores | Mapping[str, float]) -> list[tuple[str, float]]:
-    if isinstance(scores, Scores):
-        return scores.ranked()
-    return sorted(((n, float(s)) for n, s in scores.items()), key=lambda kv: (-kv[1], kv[0]))
+    return ranked(scores.scores if isinstance(scores, Scores) else scores)
 
 
 def _midpoint(ranked: list[tuple[str, float]], kept: int) -> float | None:

@@ -1,7 +1,7 @@
 """The ranking stage on a run's files (thesis Chapter 4, first half), as the workflow runs it.
 
-The run config's ``ranking:`` section (schema ``workflow/schemas/ranking.schema.yaml``) names,
-per dataset, a subsets config (config/subsets/<name>.yaml or a path), the split(s) whose
+The run config's ``ranking:`` section (the built-in ``ranking`` schema) names, per dataset, a
+subsets config (a built-in name or a path), the split(s) whose
 feature tables are scored, the neighbourhood and the splits whose subset tables are written.
 :func:`ranking_plans` checks it against the rest of the run config at start-up; the functions
 below are the steps the workflow's jobs call:
@@ -28,11 +28,17 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pyarrow as pa
 
+from pcss.datasets.registry import load_dataset
 from pcss.errors import CloudFormatError, ConfigError
+from pcss.features.columns import spec_columns
+from pcss.features.reader import read_tile_points
+from pcss.features.sets import read_feature_manifest
+from pcss.io.atomic import write_json
+from pcss.results.ranking import read_selections, write_selections
+from pcss.schema import validated
 from pcss.selection.config import SubsetsConfig, load_subsets_config
 from pcss.selection.data import Scores
-from pcss.selection.files import (_column_names, _read, materialise_subset, read_scores_json, write_json,
-                                  write_scores_json, write_subsets_json)
+from pcss.selection.files import materialise_subset, read_scores_json, write_scores_json, write_subsets_json
 from pcss.selection.scorers import score
 from pcss.selection.select import Selection
 from pcss.selection.subsets import ResolvedSubset, resolve_subsets, select_features, thesis_differences
@@ -77,27 +83,10 @@ class RankingPlan:
 
 
 def _run_split_names(config: Mapping[str, Any], name: str) -> list[str]:
-    from pcss.datasets.registry import load_dataset
-
     options = config["datasets"][name] or {}
     if options.get("splits"):
         return list(options["splits"])
-    return list(load_dataset(name, config["registry"]).splits)
-
-
-def _produced_columns(config: Mapping[str, Any], spec: str) -> set[str]:
-    """The columns the feature stage writes for `spec` with the run's feature_names."""
-    from pcss.features import registry
-    from pcss.features.neighbourhoods import Neighbourhood
-
-    scales = Neighbourhood.parse(spec).scales
-    out = set()
-    for name in registry.resolve(config.get("feature_names")):
-        if registry.BY_NAME[name].kind == "neighbourhood":
-            out.update(f"{name}_{s}" for s in scales)
-        else:
-            out.add(name)
-    return out
+    return list(load_dataset(name, config.get("dataset_dirs")).splits)
 
 
 def ranking_plans(config: Mapping[str, Any], where: str = "config") -> dict[str, RankingPlan]:
@@ -108,7 +97,7 @@ def ranking_plans(config: Mapping[str, Any], where: str = "config") -> dict[str,
     ``features:`` specs; the run computes every scored feature column; the splits are splits
     of the run.
     """
-    section = config.get("ranking") or {}
+    section = validated("ranking", config["ranking"], f"{where} (ranking)") if config.get("ranking") else {}
     plans = {}
     for name, entry in (section.get("datasets") or {}).items():
         entry = entry or {}
@@ -127,7 +116,7 @@ def ranking_plans(config: Mapping[str, Any], where: str = "config") -> dict[str,
         if spec not in computed:
             raise ConfigError(f"{key}/neighbourhood: {spec!r} is not among features/{name} {computed}; "
                               f"add it there so its feature tables are computed")
-        missing = sorted(set(subsets.feature_columns) - _produced_columns(config, spec))
+        missing = sorted(set(subsets.feature_columns) - set(spec_columns(spec, config.get("feature_names"))))
         if missing:
             raise ConfigError(f"{key}: {subsets.source} scores column(s) {missing}, which the feature stage "
                               f"does not write for {spec} (check feature_names and the subsets config's "
@@ -149,11 +138,6 @@ def ranking_plans(config: Mapping[str, Any], where: str = "config") -> dict[str,
     return plans
 
 
-def check_ranking(config: Mapping[str, Any], where: str = "config") -> None:
-    """Start-up check of the run config's ranking section (see :func:`ranking_plans`)."""
-    ranking_plans(config, where)
-
-
 def thread_overrides(methods: Sequence[str], threads: int) -> dict[str, dict[str, int]]:
     """Scorer settings that use `threads` threads (ReliefF's kd-tree queries, the forest)."""
     return {m: {THREAD_SETTINGS[m]: int(threads)} for m in methods if m in THREAD_SETTINGS}
@@ -163,68 +147,45 @@ def thread_overrides(methods: Sequence[str], threads: int) -> dict[str, dict[str
 
 
 def _pairs(manifests: Sequence[str | Path]) -> list[tuple[str, str]]:
-    from pcss.features.sets import read_feature_manifest
-
     pairs = []
     for manifest in manifests:
-        try:
-            feats, tiles = read_feature_manifest(manifest)
-        except (OSError, ValueError, KeyError) as exc:
-            raise CloudFormatError(manifest, f"not a readable feature manifest ({exc})") from exc
+        feats, tiles = read_feature_manifest(manifest)
         pairs += list(zip(feats, tiles))
     if not pairs:
         raise CloudFormatError(None, f"no tiles in the feature manifests {list(map(str, manifests))}")
     return pairs
 
 
-def _core_mask(cloud: pa.Table, n: int) -> np.ndarray:
-    if CORE not in cloud.column_names:
-        return np.ones(n, dtype=bool)
-    return cloud.column(CORE).to_numpy(zero_copy_only=False).astype(bool)
-
-
 def read_core_points(manifests: Sequence[str | Path], columns: Sequence[str], label: str = "class", *,
                      max_points: int | None = None, seed: int = 0) -> tuple[pa.Table, np.ndarray, dict]:
-    """The feature columns and classes of the core points of every tile of the manifests.
+    """The feature columns and classes of the core points of every tile of the manifests
+    (``pcss.features.reader``).
 
     With `max_points`, a seeded uniform sample of that many core points (without replacement,
-    over all tiles together) is read instead, one tile at a time, so memory stays bounded by
-    the sample. Returns (features, classes, what was read).
+    over all tiles together); tiles are read one at a time, and only the sample is kept.
+    Returns (features, classes, what was read).
     """
     pairs = _pairs(manifests)
-    counts = []
-    has_core = {tile: CORE in _column_names(tile) for _, tile in pairs}
-    for _, tile in pairs:
-        cloud, _ = _read(tile, [CORE] if has_core[tile] else [label], "cloud tile")
-        counts.append(int(_core_mask(cloud, cloud.num_rows).sum()))
+    points = []
+    for feat_path, tile in pairs:
+        tile_points = read_tile_points(feat_path, tile, columns, label=label)
+        points.append((tile_points.table(), tile_points.classes, tile_points.tile_rows))
+    counts = [len(c) for _, c, _ in points]
     total = sum(counts)
-    chosen = None
     if max_points is not None and max_points < total:
         picks = np.sort(np.random.default_rng(seed).choice(total, size=max_points, replace=False))
         bounds = np.cumsum([0, *counts])
-        chosen = [picks[(picks >= lo) & (picks < hi)] - lo for lo, hi in zip(bounds[:-1], bounds[1:])]
-    tables, classes, rows = [], [], 0
-    for i, (feat_path, tile) in enumerate(pairs):
-        feat, _ = _read(feat_path, columns, "feature table")
-        cloud_cols = [label] + ([CORE] if has_core[tile] else [])
-        cloud, _ = _read(tile, cloud_cols, "cloud tile")
-        if feat.num_rows != cloud.num_rows:
-            raise CloudFormatError(feat_path, f"feature table has {feat.num_rows} rows, cloud tile {tile} "
-                                              f"has {cloud.num_rows}")
-        rows += cloud.num_rows
-        index = np.flatnonzero(_core_mask(cloud, cloud.num_rows))
-        if chosen is not None:
-            index = index[chosen[i]]
-        take = pa.array(index)
-        tables.append(feat.replace_schema_metadata(None).take(take))
-        classes.append(cloud.column(label).take(take).to_numpy(zero_copy_only=False))
-    info = {"tiles": len(pairs), "rows": rows, "core_points": total,
+        points = [(t.take(pa.array(chosen)), c[chosen], n) for (t, c, n), chosen in
+                  zip(points, (picks[(picks >= lo) & (picks < hi)] - lo
+                               for lo, hi in zip(bounds[:-1], bounds[1:])))]
+    classes = [c for _, c, _ in points]
+    info = {"tiles": len(pairs), "rows": sum(n for _, _, n in points), "core_points": total,
             "read_points": int(sum(len(c) for c in classes)), "max_points": max_points,
-            "seed": seed if chosen is not None else None,
+            "seed": seed if max_points is not None and max_points < total else None,
             "manifests": [str(m) for m in manifests]}
     log.info("read %d of %d core points (%d rows with buffer) from %d tiles", info["read_points"], total,
-             rows, len(pairs))
-    return pa.concat_tables(tables), np.concatenate(classes), info
+             info["rows"], len(pairs))
+    return pa.concat_tables([t for t, _, _ in points]), np.concatenate(classes), info
 
 
 def score_feature_sets(manifests: Sequence[str | Path], columns: Sequence[str],
@@ -255,7 +216,7 @@ def write_scoring(scores_path: str | Path, info_path: str | Path, rankings: Mapp
                   info: Mapping[str, Any]) -> None:
     """scores JSON (method -> {feature -> score}, as ``pcss rank``) and its record beside it."""
     write_scores_json(scores_path, rankings)
-    write_json(info_path, dict(info))
+    write_json(info_path, dict(info), indent=1)
 
 
 def read_scoring(scores_path: str | Path, info_path: str | Path | None = None) -> dict[str, Scores]:
@@ -303,16 +264,12 @@ def select_from_files(config: SubsetsConfig, scores_path: str | Path,
 
 
 def write_selection_json(path: str | Path, selections: Mapping[str, Selection]) -> None:
-    write_json(path, {m: s.as_dict() for m, s in selections.items()})
+    write_selections(path, {m: s.as_dict() for m, s in selections.items()})
 
 
 def read_selection_json(path: str | Path) -> dict[str, Selection]:
-    try:
-        document = json.loads(Path(path).read_text())
-        return {m: Selection(d["method"], d["mode"], tuple((n, float(v)) for n, v in d["ranked"]),
-                             tuple(d["selected"]), d["threshold"]) for m, d in document.items()}
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise CloudFormatError(path, f"not a readable selection JSON ({exc})") from exc
+    return {m: Selection(d["method"], d["mode"], tuple(d["ranked"]), tuple(d["selected"]), d["threshold"])
+            for m, d in read_selections(path).items()}
 
 
 def write_chosen(selection_path: str | Path, subsets_path: str | Path, config: SubsetsConfig,
@@ -353,8 +310,6 @@ def materialise_split(subset: ResolvedSubset, feature_manifest: str | Path, out_
     """One subset's input table per tile of a split (``<out_dir>/<tile>.parquet``, row-aligned
     with the tile: its columns, the label, then ``core``), and ``<out_dir>/manifest.json``
     pairing each with its tile and feature table. One tile in memory at a time."""
-    from pcss.features.sets import read_feature_manifest
-
     feats, tiles = read_feature_manifest(feature_manifest)
     out_dir = Path(out_dir)
     entries = []
@@ -371,7 +326,7 @@ def materialise_split(subset: ResolvedSubset, feature_manifest: str | Path, out_
                 "keep": [c for c in keep], "fill_undefined": fill_undefined,
                 "points": sum(e["points"] for e in entries),
                 "core_points": sum(e["core_points"] for e in entries), "tiles": entries}
-    write_json(out_dir / SUBSET_MANIFEST, manifest)
+    write_json(out_dir / SUBSET_MANIFEST, manifest, indent=1)
     return manifest
 
 

@@ -17,10 +17,13 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from pcss.config import REPO_ROOT, validate_config
+from pcss.workflow import validate_config
 from pcss.errors import ConfigError
+from pcss.results.ranking import read_scores, read_selections
 from pcss.selection import load_subsets_config
-from pcss.selection.stage import check_ranking, ranking_plans
+from pcss.selection.stage import ranking_plans
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 SNAKEMAKE = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "--cores", "2"]
 NBHD = "k100-d0.5"
@@ -47,7 +50,7 @@ def _config(subsets: Path) -> dict:
 def run(tmp_path_factory, shared_data):
     root = tmp_path_factory.mktemp("ranking")
     subsets = root / "oakland_sample.yaml"   # the demo's subsets config, copied so a test can edit it
-    shutil.copy(REPO_ROOT / "config" / "subsets" / "oakland_sample.yaml", subsets)
+    shutil.copy(REPO_ROOT / "src" / "pcss" / "data" / "subsets" / "oakland_sample.yaml", subsets)
     configfile = root / "config.yaml"
     configfile.write_text(yaml.safe_dump(_config(subsets)))
     work = root / "work"
@@ -67,7 +70,7 @@ def _json(path: Path):
 @pytest.mark.slow
 def test_scores_cover_every_scorer_and_feature_on_the_core_points(run):
     config = load_subsets_config(run["subsets"])
-    scores = _json(_ranking(run) / "scores.json")
+    scores = read_scores(_ranking(run) / "scores.json")
     assert list(scores) == ["ig", "chi2", "relieff"]
     for method, values in scores.items():
         assert set(values) == set(config.feature_columns), method
@@ -85,8 +88,8 @@ def test_scores_cover_every_scorer_and_feature_on_the_core_points(run):
 @pytest.mark.slow
 def test_selections_follow_the_config_and_subsets_resolve_to_columns(run):
     config = load_subsets_config(run["subsets"])
-    scores = _json(_ranking(run) / "scores.json")
-    selection = _json(_ranking(run) / "selection.json")
+    scores = read_scores(_ranking(run) / "scores.json")
+    selection = read_selections(_ranking(run) / "selection.json")
     assert set(selection) == set(config.selection)
     for method, sel in selection.items():
         ranked = sorted(scores[method], key=lambda f: (-scores[method][f], f))
@@ -170,7 +173,7 @@ def test_a_changed_selection_rewrites_only_the_subsets_it_changes(run):
     assert (ranking / "scores.json").stat().st_mtime_ns == scores_mtime   # not scored again
     o4 = _json(subsets_root / "test" / "O4" / "manifest.json")
     assert len(o4["columns"]) == 3 + 4
-    assert len(_json(ranking / "selection.json")["chi2"]["selected"]) == 4
+    assert len(read_selections(ranking / "selection.json")["chi2"]["selected"]) == 4
 
 
 # --- start-up checks (no workflow run) ---------------------------------------------------------
@@ -212,7 +215,7 @@ def _bad(config, change):
 ])
 def test_ranking_section_mistakes_stop_at_start_up_naming_the_key(demo_config, change, message):
     with pytest.raises(ConfigError, match=message):
-        check_ranking(_bad(demo_config, change), "demo")
+        ranking_plans(_bad(demo_config, change), "demo")
 
 
 def test_ranking_schema_rejects_unknown_keys():

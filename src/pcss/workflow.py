@@ -1,93 +1,69 @@
-"""Run configuration: schema validation with defaults, and cross-checks against the registry.
+"""The workflow's run configuration: the schemas with their defaults, and the shared checks.
 
-Everything a run will need is checked before any job starts, and every message names the key.
+The Snakefile calls ``validate_config`` before any job is planned: the schemas (the run's and
+each stage section's), the datasets, their splits and class maps, the synthetic scenes' keys
+and the neighbourhoods. Each stage then checks its own section when its rule file builds the
+stage's one plan object at start-up, still before any job runs (``ClassicPlan`` in
+classic.smk, ``ranking_plans`` in ranking_common.smk, ``report_sections`` for the Chapter 2
+report); every message names the key.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
-from pathlib import Path
 from typing import Any
 
-import yaml
-
+from pcss.datasets import synthetic as synth
+from pcss.datasets.registry import load_dataset
 from pcss.errors import ConfigError
+from pcss.features import registry
+from pcss.features.neighbourhoods import Neighbourhood
+from pcss.features.tiles import check_buffer
+from pcss.report.tables import DEFAULT_SECTIONS, check_sections
+from pcss.schema import fill_defaults, load_schema, validate_against, validated
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-CONFIG_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
-# Sections with a schema file of their own (workflow/schemas/<section>.schema.yaml), so each
+# Sections with a schema of their own (pcss/data/schemas/<section>.schema.yaml), so each
 # stage's options are described beside the others without one file holding every detail.
 SECTIONS = ("classic", "ranking")
 
 
-def validate_against(schema: dict, document: Any, where: str) -> None:
-    """Validate with jsonschema; raise ConfigError naming the file and each offending key path."""
-    import jsonschema
-
-    validator = jsonschema.Draft202012Validator(schema)
-    errors = sorted(validator.iter_errors(document), key=lambda e: list(e.absolute_path))
-    if errors:
-        lines = [f"  at {'/'.join(map(str, e.absolute_path)) or '<top>'}: {e.message}" for e in errors[:10]]
-        raise ConfigError(f"{where} is invalid:\n" + "\n".join(lines))
-
-
-def _fill_defaults(schema: dict, document: dict) -> dict:
-    """Top-level and nested object defaults from the schema (jsonschema does not apply them)."""
-    out = dict(document)
-    for key, sub in (schema.get("properties") or {}).items():
-        if key not in out and "default" in sub:
-            out[key] = sub["default"]
-        if isinstance(out.get(key), dict) and sub.get("type") == "object":
-            out[key] = _fill_defaults(sub, out[key])
-    return out
-
-
-def load_schema(path: Path = CONFIG_SCHEMA) -> dict:
-    with open(path) as fh:
-        return yaml.safe_load(fh)
-
-
 def validate_config(config: dict, where: str = "config") -> dict:
-    """Validate a run config (schema, registry entries, splits, class maps, synthetic keys).
+    """Validate a run config (schemas, registry entries, splits, class maps, synthetic keys,
+    neighbourhoods; see the module docstring for the stages' own checks).
 
     Returns the config with defaults filled in. Exports ``PCSS_DATASETS_ROOT`` from
     ``datasets_root`` unless the environment already sets it.
     """
-    schema = load_schema()
+    schema = load_schema("config")
     validate_against(schema, config, where)
-    config = _fill_defaults(schema, config)
+    config = fill_defaults(schema, config)
     for section in SECTIONS:
         if section in config:
-            sub = load_schema(CONFIG_SCHEMA.with_name(f"{section}.schema.yaml"))
-            validate_against(sub, config[section], f"{where} ({section})")
-            config[section] = _fill_defaults(sub, config[section])
+            config[section] = validated(section, config[section], f"{where} ({section})")
     os.environ.setdefault("PCSS_DATASETS_ROOT", config["datasets_root"])
-    from pcss.datasets.registry import DEFAULT_REGISTRY, load_dataset
-
-    config.setdefault("registry", str(DEFAULT_REGISTRY))
-
     for name, options in config["datasets"].items():
-        ds = load_dataset(name, config["registry"])
+        ds = load_dataset(name, config["dataset_dirs"])
         for split in options.get("splits") or []:
             ds.parts(split)
         if options.get("class_map"):
             ds.class_map(options["class_map"])
     _check_synthetic_keys(config.get("synthetic") or {}, where)
     _check_features(config, where)
-    from pcss.classic.config import check_classic
-
-    check_classic(config, where)
     return config
+
+
+def report_sections(config: dict, where: str = "config") -> list[dict[str, Any]]:
+    """The Chapter 2 report sections of the config (``classic/report/thesis_tables``), checked."""
+    report = (config.get("classic") or {}).get("report") or {}
+    try:
+        return check_sections(report.get("thesis_tables") or list(DEFAULT_SECTIONS))
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: classic/{exc}") from None
 
 
 def _check_features(config: dict, where: str) -> None:
     """Feature specs parse, name datasets of the run, and fit inside the tiles' buffers."""
-    from pcss.datasets.registry import load_dataset
-    from pcss.features import registry
-    from pcss.features.neighbourhoods import Neighbourhood
-    from pcss.features.tiles import check_buffer
-
     if config.get("feature_names") is not None:
         try:
             registry.resolve(config["feature_names"])
@@ -96,7 +72,7 @@ def _check_features(config: dict, where: str) -> None:
     for name, specs in config["features"].items():
         if name not in config["datasets"]:
             raise ConfigError(f"{where}: features/{name}: {name!r} is not among the run's datasets")
-        ds = load_dataset(name, config["registry"])
+        ds = load_dataset(name, config["dataset_dirs"])
         for text in specs:
             try:
                 spec = Neighbourhood.parse(text)
@@ -109,8 +85,6 @@ def _check_features(config: dict, where: str) -> None:
 
 
 def _check_synthetic_keys(synthetic: dict, where: str) -> None:
-    from pcss.datasets import synthetic as synth
-
     classes = {"als": "AlsConfig", "mls": "MlsConfig", "frames": "FramesConfig"}
     for part, values in synthetic.items():
         known = {f.name for f in dataclasses.fields(getattr(synth, classes[part]))}
@@ -121,10 +95,8 @@ def _check_synthetic_keys(synthetic: dict, where: str) -> None:
 
 def run_splits(config: dict) -> list[tuple[str, str]]:
     """The (dataset, split) pairs a validated config converts."""
-    from pcss.datasets.registry import load_dataset
-
     pairs = []
     for name, options in config["datasets"].items():
-        ds = load_dataset(name, config["registry"])
+        ds = load_dataset(name, config["dataset_dirs"])
         pairs.extend((name, split) for split in (options.get("splits") or list(ds.splits)))
     return pairs

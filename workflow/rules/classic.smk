@@ -6,7 +6,8 @@
 #   forest + the test splits ──importance_classic──▶ results/importance/<dataset>/<support>.json
 #   metrics / importances / predictions ──chapter2_table, chapter2_figure──▶ results/report/chapter2/<stem>.{csv,md,tex|png,svg}
 #
-# The grid is config `classic` (workflow/schemas/classic.schema.yaml; pcss.classic.config). A
+# The grid is config `classic` (schema pcss/data/schemas/classic.schema.yaml; pcss.classic.plan),
+# the report's catalogue pcss.report.chapter2. A
 # train job's params are its own classifier's hyper-parameters and its dataset's data settings
 # only, so changing one classifier's parameters reruns that classifier's train jobs, then (their
 # model being new) its evaluate jobs, the importance jobs if it is the importance classifier, and
@@ -16,32 +17,42 @@ import dataclasses
 import re
 
 from pcss.classic.classifiers import ORDER as CLASSIC_ORDER
-from pcss.classic.config import ClassicPlan, job_mem_mb, manifest_data_mb
+from pcss.classic.plan import ClassicPlan
+from pcss.classic.sizing import job_mem_mb, manifest_data_mb
+from pcss.report.chapter2 import TABLE_KINDS, chapter2_items
+from pcss.report.tables import section_for
+from pcss.workflow import report_sections
 
 
+# The one plan of the stage, built once here (validate_config checked it at start-up).
 CLASSIC = ClassicPlan(config, "the workflow config")
-CLASSIC_ITEMS = {item.stem: item for item in CLASSIC.report_items()}
-CLASSIC_TABLES = [s for s, i in CLASSIC_ITEMS.items() if i.kind in ("oa", "f1", "times", "points")]
-CLASSIC_FIGURES = [s for s, i in CLASSIC_ITEMS.items() if i.kind not in ("oa", "f1", "times", "points")]
+CLASSIC_SECTIONS = report_sections(config, "the workflow config")
+CLASSIC_ITEMS = {
+    item.stem: item
+    for item in chapter2_items(
+        [(e.dataset, t) for e in CLASSIC.experiments.values() for t in e.tests],
+        CLASSIC_SECTIONS,
+        importance_datasets=[d for d, _ in CLASSIC.importance_cells()],
+        importance_method=CLASSIC.importance["classifier"],
+        permutation=CLASSIC.importance.get("permutation", True),
+    )
+}
+CLASSIC_TABLES = [s for s, i in CLASSIC_ITEMS.items() if i.kind in TABLE_KINDS]
+CLASSIC_FIGURES = [s for s, i in CLASSIC_ITEMS.items() if i.kind not in TABLE_KINDS]
 CLASSIC_THREADS = config["threads"]["train"]
 CLASSIC_NONE = "(?!x)x"   # a wildcard constraint nothing matches (no experiment in the config)
 CLASSIC_SCALE = "[rkm][0-9.]+"
 CLASSIC_CLASSIFIER = "|".join(CLASSIC_ORDER)
-CHAPTER2 = "results/report/chapter2"
-MANIFEST = "results/features/{dataset}/{split}/{nbhd}/manifest.json"
-MODEL = "results/models/{dataset}/{scale}/{classifier}.joblib"
-METRICS = "results/metrics/{dataset}/{split}/{scale}/{classifier}.json"
-PREDICTIONS = "results/predictions/{dataset}/{split}/{scale}/{classifier}.parquet"
-IMPORTANCE = "results/importance/{dataset}/{scale}.json"
+CLASSIC_TOPDOWN_MAX = int(CLASSIC.report.get("topdown_max_points", 400_000))
 
 
 rule train_classic:
     input:
-        manifest=lambda w: MANIFEST.format(dataset=w.dataset, split=CLASSIC.experiments[w.dataset].train,
-                                           nbhd=CLASSIC.experiments[w.dataset].neighbourhood),
+        manifest=lambda w: FEATURE_MANIFEST.format(dataset=w.dataset, split=CLASSIC.experiments[w.dataset].train,
+                                                   nbhd=CLASSIC.experiments[w.dataset].neighbourhood),
     output:
-        model=MODEL,
-        info="results/models/{dataset}/{scale}/{classifier}.json",
+        model=f"{MODEL}.joblib",
+        info=f"{MODEL}.json",
     wildcard_constraints:
         dataset="|".join(CLASSIC.experiments) or CLASSIC_NONE,
         scale=CLASSIC_SCALE,
@@ -67,9 +78,9 @@ rule train_classic:
 
 rule evaluate_classic:
     input:
-        model=MODEL,
-        manifest=lambda w: MANIFEST.format(dataset=w.dataset, split=w.split,
-                                           nbhd=CLASSIC.experiments[w.dataset].neighbourhood),
+        model=f"{MODEL}.joblib",
+        manifest=lambda w: FEATURE_MANIFEST.format(dataset=w.dataset, split=w.split,
+                                                   nbhd=CLASSIC.experiments[w.dataset].neighbourhood),
     output:
         metrics=METRICS,
         predictions=PREDICTIONS,
@@ -94,9 +105,9 @@ rule evaluate_classic:
 rule importance_classic:
     input:
         model=lambda w: MODEL.format(dataset=w.dataset, scale=w.scale,
-                                     classifier=CLASSIC.importance["classifier"]),
-        manifests=lambda w: [MANIFEST.format(dataset=w.dataset, split=t,
-                                             nbhd=CLASSIC.experiments[w.dataset].neighbourhood)
+                                     classifier=CLASSIC.importance["classifier"]) + ".joblib",
+        manifests=lambda w: [FEATURE_MANIFEST.format(dataset=w.dataset, split=t,
+                                                     nbhd=CLASSIC.experiments[w.dataset].neighbourhood)
                              for t in CLASSIC.experiments[w.dataset].tests],
     output:
         IMPORTANCE,
@@ -133,7 +144,8 @@ CLASSIC_AREA_METRICS = {
 }
 CLASSIC_INPUTS = {
     item.stem: (
-        {"metrics": [m for (d, a), ms in CLASSIC_AREA_METRICS.items() if CLASSIC.section(d, a) for m in ms]}
+        {"metrics": [m for (d, a), ms in CLASSIC_AREA_METRICS.items()
+                     if section_for({"dataset": d, "split": a}, CLASSIC_SECTIONS) for m in ms]}
         if item.kind == "times"
         else {"importances": [IMPORTANCE.format(dataset=d, scale=s) for d, s in CLASSIC.importance_cells()
                               if d == item.dataset]}
@@ -142,8 +154,8 @@ CLASSIC_INPUTS = {
             "metrics": CLASSIC_AREA_METRICS[(item.dataset, item.area)],
             "predictions": [PREDICTIONS.format(dataset=item.dataset, split=item.area, scale=s, classifier=c)
                             for s, c in CLASSIC.area_cells(item.dataset, item.area)],
-            "manifest": MANIFEST.format(dataset=item.dataset, split=item.area,
-                                        nbhd=CLASSIC.experiments[item.dataset].neighbourhood),
+            "manifest": FEATURE_MANIFEST.format(dataset=item.dataset, split=item.area,
+                                                nbhd=CLASSIC.experiments[item.dataset].neighbourhood),
         }
         if item.kind == "topdown"
         else {"metrics": CLASSIC_AREA_METRICS[(item.dataset, item.area)]}
@@ -157,7 +169,7 @@ rule chapter2_table:
         unpack(lambda w: CLASSIC_INPUTS[w.stem]),
     output:
         csv=report(
-            "results/report/chapter2/{stem}.csv",
+            f"{CHAPTER2}/{{stem}}.csv",
             caption="../report/chapter2_table.rst",
             category="Chapter 2",
             subcategory="Tables",
@@ -165,14 +177,14 @@ rule chapter2_table:
                               "dataset": CLASSIC_ITEMS[w.stem].dataset or "all",
                               "test area": CLASSIC_ITEMS[w.stem].area or "all"},
         ),
-        md="results/report/chapter2/{stem}.md",
-        tex="results/report/chapter2/{stem}.tex",
+        md=f"{CHAPTER2}/{{stem}}.md",
+        tex=f"{CHAPTER2}/{{stem}}.tex",
     wildcard_constraints:
         stem="|".join(map(re.escape, CLASSIC_TABLES)) or CLASSIC_NONE,
     params:
         item=lambda w: dataclasses.asdict(CLASSIC_ITEMS[w.stem]),
         title=lambda w: CLASSIC_ITEMS[w.stem].title,
-        sections=CLASSIC.sections,
+        sections=CLASSIC_SECTIONS,
     log:
         "logs/classic/report/{stem}.log",
     localrule: True
@@ -187,7 +199,7 @@ rule chapter2_figure:
         unpack(lambda w: CLASSIC_INPUTS[w.stem]),
     output:
         png=report(
-            "results/report/chapter2/{stem}.png",
+            f"{CHAPTER2}/{{stem}}.png",
             caption="../report/chapter2_figure.rst",
             category="Chapter 2",
             subcategory="Figures",
@@ -195,13 +207,13 @@ rule chapter2_figure:
                               "dataset": CLASSIC_ITEMS[w.stem].dataset or "all",
                               "test area": CLASSIC_ITEMS[w.stem].area or "all"},
         ),
-        svg="results/report/chapter2/{stem}.svg",
+        svg=f"{CHAPTER2}/{{stem}}.svg",
     wildcard_constraints:
         stem="|".join(map(re.escape, CLASSIC_FIGURES)) or CLASSIC_NONE,
     params:
         item=lambda w: dataclasses.asdict(CLASSIC_ITEMS[w.stem]),
         title=lambda w: CLASSIC_ITEMS[w.stem].title,
-        max_points=CLASSIC.topdown_max_points,
+        max_points=CLASSIC_TOPDOWN_MAX,
         seed=config["seed"],
     log:
         "logs/classic/report/{stem}.log",

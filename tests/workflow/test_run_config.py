@@ -1,12 +1,15 @@
 """Config validation: a wrong key or value stops the run with a message that names it."""
 
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
 
-from pcss.config import REPO_ROOT, run_splits, validate_config
 from pcss.errors import ConfigError
+from pcss.workflow import run_splits, validate_config
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture()

@@ -1,6 +1,6 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 $id: "https://pcss.invalid/schemas/dataset.schema.yaml"
-title: pcss dataset registry entry (config/datasets/<name>.yaml)
+title: pcss dataset registry entry (pcss/data/datasets/<name>.yaml, or <name>.yaml in a folder of dataset_dirs)
 description: >-
   One file per dataset: where its raw files are, how to read them, units and offset, tiling,
   the dataset's own class ids, the experiments' class maps and the splits. Every level whose

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from pcss.config import REPO_ROOT
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
 
 SNAKEMAKE = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "--cores", "2"]
 

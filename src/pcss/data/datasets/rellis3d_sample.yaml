@@ -51,7 +51,7 @@ class_maps:
   learning14:
     description: >-
       the RELLIS-3D/SalsaNext learning_map (14 classes; void, dirt, sky, object, asphalt and
-      building -> ignore), as in config/datasets/rellis3d.yaml
+      building -> ignore), as in rellis3d.yaml
     names: [grass, tree, pole, water, vehicle, log, person, fence, bush, concrete, barrier, puddle, mud, rubble]
     ignore: -1
     map: {3: 0, 4: 1, 5: 2, 6: 3, 8: 4, 15: 5, 17: 6, 18: 7, 19: 8, 23: 9, 27: 10, 31: 11, 33: 12, 34: 13}

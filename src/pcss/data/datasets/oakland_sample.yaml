@@ -59,7 +59,7 @@ classes:
 class_maps:
   three_class:
     description: >-
-      the thesis's Oakland reduction, same grouping as config/datasets/oakland.yaml (see the
+      the thesis's Oakland reduction, same grouping as oakland.yaml (see the
       reasoning there): facade+wall -> building; foliage, shrub -> vegetation; load_bearing,
       ground, paved_road -> ground; wires, poles, trunks, objects, stairs, gate ignored
     names: [building, vegetation, ground]

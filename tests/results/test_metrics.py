@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import pcss
-from pcss.metrics import confusion_matrix, metrics_json, read_metrics, scores
+from pcss.results.metrics import confusion_matrix, metrics_json, read_metrics, scores
+from pcss.results.run import run_keys
 
 
 def test_confusion_matrix_rows_are_truth_and_ignore_is_left_out():
@@ -78,7 +79,7 @@ def test_metrics_json_document(tmp_path):
     doc = metrics_json(path, cm, ["building", "vegetation", "ground"], train_seconds=1.25,
                        test_seconds=0.5, dropped={"ignored": 1, "undefined_features": 7},
                        config={"classifier": "rf", "params": {"n_estimators": 10}},
-                       run={"dataset": "autzen", "test_area": "test", "scale": "r1", "classifier": "rf"})
+                       run=run_keys("classic", "rf", "r1", "autzen", "test", method_label="RF"))
     on_disk = json.loads(path.read_text())        # strict JSON: NaN written as null
     assert on_disk == doc == read_metrics(path)
     assert doc["confusion_matrix"] == [[1, 1, 0], [2, 0, 0], [0, 0, 0]]
@@ -89,7 +90,9 @@ def test_metrics_json_document(tmp_path):
     assert doc["per_class"]["building"]["support"] == 2
     assert doc["absent_from_truth"] == ["ground"]
     assert doc["dropped"] == {"ignored": 1, "undefined_features": 7}
-    assert doc["run"]["scale"] == "r1" and doc["train_seconds"] == 1.25
+    assert doc["run"]["variant"] == "r1" and doc["run"]["variant_label"] == "r1"
+    assert doc["run"]["method_label"] == "RF" and doc["train_seconds"] == 1.25
+    assert doc["format_version"] == 2
     assert not list(path.parent.glob(".*tmp*"))    # no temp file left behind
 
 

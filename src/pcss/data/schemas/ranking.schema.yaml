@@ -27,7 +27,7 @@ properties:
       properties:
         subsets:
           description: >
-            The subsets config: a name in config/subsets/ (without .yaml) or a path to a YAML
+            The subsets config: a built-in name (pcss/data/subsets/, without .yaml) or a path to a YAML
             file (relative paths from the working directory). Default: the dataset's name.
           type: string
           minLength: 1

@@ -21,7 +21,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pcss.config import REPO_ROOT
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
 
 SNAKEMAKE = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "--cores", "2"]
 
@@ -78,8 +79,8 @@ def test_the_grid_writes_metrics_models_tables_and_figures(grid_run):
     for scale in ("r1", "r1.5"):
         for clf in ("lda", "rf"):
             doc = json.loads((out / "metrics" / "autzen" / "test" / scale / f"{clf}.json").read_text())
-            assert doc["run"] == {**doc["run"], "dataset": "autzen", "test_area": "test",
-                                  "scale": scale, "classifier": clf}
+            assert doc["run"] == {**doc["run"], "stage": "classic", "dataset": "autzen",
+                                  "split": "test", "variant": scale, "method": clf}
             assert doc["train_seconds"] > 0 and doc["test_seconds"] >= 0
             assert doc["dropped"]["undefined_features"] > 0            # reported, not hidden
             assert doc["dropped"]["train_not_sampled"] > 0

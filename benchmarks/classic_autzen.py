@@ -1,8 +1,8 @@
-"""Measure OA of the eight classifiers x five supports on Autzen (not a test: run by hand).
+"""Measure OA of the eight classifiers x five supports on Autzen (a measurement, run by hand).
 
-    .venv/bin/python tests/classic/measure_autzen.py [--threads 2] [--sample N] [--spec r0.5-1-1.5-2-3]
+    .venv/bin/python benchmarks/classic_autzen.py [--threads 2] [--sample N] [--spec r0.5-1-1.5-2-3]
 
-Registry split (config/datasets/autzen.yaml: train x < 636700 ft, test x >= 636700 ft), class
+Registry split (pcss/data/datasets/autzen.yaml: train x < 636700 ft, test x >= 636700 ft), class
 map three_class (6 building, 5 vegetation, 2 ground; 1 ignored), coordinates x 0.3048 to
 metres, Chapter 2's 13 features per support, registry default hyper-parameters, seed 0.
 Prints one line per (support, classifier): OA, mIoU, per-class F1, train and test seconds.
@@ -18,10 +18,11 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from pcss.classic import ORDER, point_set, train_and_evaluate, training_set
+from pcss.classic import ORDER, build_classifier, fit_model, point_set, predict, training_set
 from pcss.datasets.registry import load_dataset
 from pcss.features import Neighbourhood, compute_features
 from pcss.io import read
+from pcss.results.metrics import confusion_matrix, metrics_dict
 
 
 def main() -> None:
@@ -32,7 +33,7 @@ def main() -> None:
     ap.add_argument("--classifiers", default=",".join(ORDER))
     args = ap.parse_args()
     warnings.filterwarnings("ignore")   # MLP / LR convergence notes; the numbers are what count
-    data = Path(os.environ.get("PCSS_SHARED_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
+    data = Path(os.environ.get("PCSS_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
     ds = load_dataset("autzen")
     cut = ds.parts("test")[0].region["xmin"]
     cloud = read(data / "als" / "autzen_class.las")
@@ -56,7 +57,11 @@ def main() -> None:
             if len(test) < 10:
                 print(f"  {clf:4s} skipped: {len(test)} test points with defined features")
                 continue
-            m = train_and_evaluate(train, test, clf, names, threads=args.threads, seed=0).metrics
+            model = build_classifier(clf, threads=args.threads, seed=0)
+            train_s = fit_model(model, train.X, train.y, threads=args.threads)
+            pred, test_s = predict(model, test.X, threads=args.threads)
+            m = metrics_dict(confusion_matrix(test.y, pred, len(names)), names,
+                             train_seconds=train_s, test_seconds=test_s)
             f1 = [m["per_class"][n]["f1"] for n in names]
             print(f"  {clf:4s} OA {100 * m['overall_accuracy']:6.2f}  mIoU {100 * m['mean_iou']:6.2f}  "
                   f"F1 {' '.join('-' if v is None else f'{100 * v:5.1f}' for v in f1)}  "

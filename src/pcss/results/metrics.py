@@ -28,6 +28,8 @@ Conventions
 - OA = trace / total (NaN on an empty matrix). Scores are fractions in [0, 1]; reports
   multiply by 100 for the thesis's percentages.
 - JSON has no NaN: it is written as ``null``.
+- ``run`` holds the neutral run keys (``pcss.results.run``); format version 2 introduced them
+  (version 1 had Chapter 2's ``classifier`` / ``scale`` / ``test_area``).
 """
 
 from __future__ import annotations
@@ -39,10 +41,11 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from pcss.io.atomic import atomic_path
+from pcss.io.atomic import json_safe, write_json
+from pcss.results.run import run_of
 
 FORMAT = "pcss-metrics"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def confusion_matrix(y_true, y_pred, n_classes: int, ignore: int | None = -1) -> np.ndarray:
@@ -104,31 +107,13 @@ def scores(cm) -> dict[str, Any]:
     }
 
 
-def _clean(value: Any) -> Any:
-    """JSON-safe copy: numpy to Python, NaN/inf to None, tuples to lists."""
-    if isinstance(value, Mapping):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
 def metrics_dict(cm, class_names: Sequence[str], *, train_seconds: float | None = None,
                  test_seconds: float | None = None, dropped: Mapping[str, int] | None = None,
                  config: Mapping[str, Any] | None = None, run: Mapping[str, Any] | None = None,
                  extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The metrics document (DESIGN.md "Formats"), JSON-ready (NaN as None).
 
-    ``run`` identifies the experiment for reports: dataset, test_area, scale, classifier
-    (or model), ...; ``dropped`` the points left out before evaluation, by reason;
+    ``run`` identifies the experiment for reports (``pcss.results.run.run_keys``); ``dropped`` the points left out before evaluation, by reason;
     ``config`` the configuration that produced it; ``extra`` any further top-level keys.
     """
     import pcss
@@ -161,14 +146,13 @@ def metrics_dict(cm, class_names: Sequence[str], *, train_seconds: float | None 
         "config": dict(config or {}),
         **dict(extra or {}),
     }
-    return _clean(doc)
+    return json_safe(doc)
 
 
 def metrics_json(path: str | Path, cm, class_names: Sequence[str], **kwargs: Any) -> dict[str, Any]:
     """Write the metrics document to ``path`` atomically and return it (see ``metrics_dict``)."""
     doc = metrics_dict(cm, class_names, **kwargs)
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    write_json(path, doc)
     return doc
 
 
@@ -178,4 +162,8 @@ def read_metrics(path: str | Path) -> dict[str, Any]:
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ValueError(f"{path}: not a pcss metrics file (format {doc.get('format')!r})"
                          if isinstance(doc, dict) else f"{path}: not a pcss metrics file")
+    if doc.get("format_version") != FORMAT_VERSION:
+        raise ValueError(f"{path}: metrics format version {doc.get('format_version')}, this pcss "
+                         f"reads {FORMAT_VERSION} (rerun the job that wrote it)")
+    run_of(doc, str(path))
     return doc

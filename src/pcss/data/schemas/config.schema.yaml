@@ -15,13 +15,13 @@ properties:
   datasets_root:
     description: >
       Folder holding the thesis datasets' raw files (<root>/<name>/raw); exported as
-      PCSS_DATASETS_ROOT for config/datasets/*.yaml unless that variable is already set.
+      PCSS_DATASETS_ROOT for the dataset entries unless that variable is already set.
     type: string
     default: resources/datasets
   mirror:
     description: >
       Base URL of a copy of the datasets' archives, laid out as <mirror>/<dataset>/<archive
-      name> (the names in config/datasets/*.yaml source/archives). When set, every archive is
+      name> (the names in the dataset entries' source/archives). When set, every archive is
       fetched from it, also those of datasets that need registration or have no known address:
       a mirror is where a group keeps the copies it has the right to. Unset: each archive's own
       url, and a stop with instructions where there is none.
@@ -48,9 +48,15 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 60
-  registry:
-    description: Folder of dataset descriptions (one YAML per dataset); default the project's config/datasets.
-    type: string
+  dataset_dirs:
+    description: >
+      Folders of your own dataset entries (one <name>.yaml per dataset, schema
+      pcss/data/schemas/dataset.schema.yaml), searched in order before the built-in entries
+      (pcss/data/datasets/): an entry here with a built-in name replaces the built-in one.
+      Relative paths are relative to the working directory.
+    type: array
+    items: {type: string}
+    default: []
   chunk_points:
     description: Points read per chunk when converting (bounds memory for huge files).
     type: integer
@@ -94,10 +100,10 @@ properties:
       features: {type: integer, minimum: 1, default: 2}
       train: {type: integer, minimum: 1, default: 2}
   classic:
-    description: Chapter 2 experiment grid (classifiers × supports × datasets); schema workflow/schemas/classic.schema.yaml.
+    description: Chapter 2 experiment grid (classifiers × supports × datasets); schema pcss/data/schemas/classic.schema.yaml.
     type: object
   ranking:
-    description: Chapter 4 feature ranking, selection and subsets; schema workflow/schemas/ranking.schema.yaml.
+    description: Chapter 4 feature ranking, selection and subsets; schema pcss/data/schemas/ranking.schema.yaml.
     type: object
   datasets:
     description: Datasets this run uses, by registry name, with per-run options.

@@ -1,5 +1,5 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-title: pcss feature ranking and subsets of one dataset (config/subsets/<name>.yaml)
+title: pcss feature ranking and subsets of one dataset (pcss/data/subsets/<name>.yaml, or your own file)
 description: >
   Which features are scored, how (scorer settings), how many are kept per scorer (selection),
   and the named input subsets built from them (thesis section 4.5.1). Loaded and cross-checked
@@ -40,7 +40,7 @@ $defs:
       same_as: {type: string}
       note: {type: string}
 properties:
-  dataset: {type: string, minLength: 1, description: "registry name (config/datasets/<name>.yaml)"}
+  dataset: {type: string, minLength: 1, description: "dataset registry name"}
   description: {type: string}
   neighbourhood:
     type: string

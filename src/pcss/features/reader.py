@@ -1,0 +1,93 @@
+"""The one reader of feature tables for every consumer: a tile's core points, their feature
+columns and their class.
+
+A feature table is row-aligned with its cloud tile (same rows, same order). Only the tile's own
+points are returned (``pcss.io.tiles.core_mask``: buffer rows repeat a neighbouring tile's
+points and have no features of their own), in tile order. Every problem is a CloudFormatError
+naming the file: unreadable Parquet, a missing column, tables of different lengths.
+
+``height`` (z plus the tile's z offset) is taken from the tile when a feature table lacks it,
+so that tables computed without it still serve models that use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pcss.errors import CloudFormatError
+from pcss.io import canonical
+from pcss.io.tiles import core_mask
+
+Source = pa.Table | str | Path
+
+
+@dataclass
+class TilePoints:
+    """The core points of one tile: feature values, classes, rows, optionally coordinates."""
+
+    values: np.ndarray         # float32 (n, len(columns)), NaN where a feature is undefined
+    columns: list[str]
+    classes: np.ndarray        # int64 (n,), the tile's label column
+    rows: np.ndarray           # int64 (n,), each point's row in the tile
+    xyz: np.ndarray | None     # float64 (n, 3) in the tile's frame, when asked for
+    tile_rows: int             # rows of the tile, buffer included
+
+    def __len__(self) -> int:
+        return int(self.rows.size)
+
+    def table(self) -> pa.Table:
+        """The feature values as a table (one float32 column each)."""
+        return pa.table({c: self.values[:, j] for j, c in enumerate(self.columns)})
+
+
+def _name(source: Source) -> str | None:
+    return None if isinstance(source, pa.Table) else str(source)
+
+
+def _read(source: Source, wanted: Sequence[str], what: str) -> pa.Table:
+    """The ``wanted`` columns that ``source`` has (all of them for an in-memory table)."""
+    if isinstance(source, pa.Table):
+        return source
+    try:
+        present = set(pq.read_schema(source).names)
+        return pq.read_table(source, columns=[c for c in wanted if c in present])
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise CloudFormatError(source, f"not a readable {what} ({exc})") from exc
+
+
+def _height(tile: pa.Table) -> np.ndarray:
+    offset = (canonical.metadata(tile).get("offset") or [0.0, 0.0, 0.0])[2]
+    return (tile.column("z").to_numpy() + float(offset)).astype(np.float32)
+
+
+def read_tile_points(features: Source, tile: Source, columns: Sequence[str], *,
+                     label: str = "class", with_xyz: bool = False) -> TilePoints:
+    """The core points of ``tile`` with the ``columns`` of its feature table ``features``
+    (Parquet paths or tables) and the tile's ``label`` column."""
+    columns = list(columns)
+    tab = _read(tile, ["x", "y", "z", label, "core"], "cloud tile")
+    ftab = _read(features, columns, "feature table")
+    if ftab.num_rows != tab.num_rows:
+        raise CloudFormatError(_name(features), f"feature table has {ftab.num_rows} rows, its tile "
+                                                f"{tab.num_rows}" + (f" ({tile})" if _name(tile) else ""))
+    if label not in tab.column_names:
+        raise CloudFormatError(_name(tile), f"the cloud tile has no {label!r} column")
+    rows = np.flatnonzero(core_mask(tab))
+    values = np.empty((rows.size, len(columns)), np.float32)
+    for j, col in enumerate(columns):
+        if col in ftab.column_names:
+            values[:, j] = ftab.column(col).to_numpy(zero_copy_only=False)[rows]
+        elif col == "height":
+            values[:, j] = _height(tab)[rows]
+        else:
+            raise CloudFormatError(_name(features), f"feature table has no column {col!r} "
+                                                    f"(has {ftab.column_names[:8]}...)")
+    classes = tab.column(label).to_numpy(zero_copy_only=False)[rows].astype(np.int64)
+    xyz = np.column_stack([tab.column(c).to_numpy()[rows] for c in "xyz"]) if with_xyz else None
+    return TilePoints(values, columns, classes, rows.astype(np.int64), xyz, tab.num_rows)
