@@ -1,7 +1,8 @@
 # pcss: the thesis experiments as one workflow. Thin on purpose: config, validation, includes, targets.
 import os
+import sys
 
-from pcss.workflow import validate_config
+from pcss.workflow import leave_out_absent_samples, validate_config
 
 # The embedded demo unless a config is given (--configfile config/thesis.yaml replaces it whole,
 # rather than being merged into the demo's dataset list).
@@ -12,16 +13,20 @@ if not config:
 
 config = validate_config(config, "the workflow config")
 
-# The team's real samples beside the checkout, when they are there (the library itself has no
-# default outside the working directory; PCSS_SHARED_DATA set by the caller wins).
-_shared = os.path.join(workflow.basedir, "..", "shared", "data")
-if os.path.isdir(_shared):
-    os.environ.setdefault("PCSS_SHARED_DATA", os.path.abspath(_shared))
+# The real samples: where PCSS_SHARED_DATA says, else the samples cache in this checkout's
+# ignored files. A sample whose files are absent is left out of the run, with one line saying
+# so; `snakemake samples` fetches them (workflow/rules/download.smk).
+os.environ.setdefault("PCSS_SHARED_DATA", os.path.join(workflow.basedir, "resources", "samples"))
+config, RUN_SAMPLES, _absent = leave_out_absent_samples(config)
+for _line in _absent:
+    print(_line, file=sys.stderr)
 
 
-# Set by validate_config from datasets_root unless the environment has it; passed to cluster jobs.
+# Set above (and by validate_config from datasets_root unless the environment has it); passed
+# to cluster jobs.
 envvars:
     "PCSS_DATASETS_ROOT",
+    "PCSS_SHARED_DATA",
 
 
 include: "workflow/rules/common.smk"

@@ -1,5 +1,6 @@
-# The embedded demo: runs end to end on synthetic scenes and the real samples in ../shared/data
-# (PCSS_SHARED_DATA), with no download and no network.
+# The embedded demo: runs end to end on synthetic scenes, and on the four real samples where their
+# files are ($PCSS_SHARED_DATA, else resources/samples; `snakemake samples` fetches them), with no
+# download and no network. An absent sample's jobs are left out, with one line saying so.
 seed: 42
 datasets_root: resources/datasets
 

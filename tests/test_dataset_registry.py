@@ -381,3 +381,20 @@ def test_oakland_sample_split_keeps_all_three_classes(shared_data):
     assert counts["test"].tolist() == [1874, 13346, 31649]
     # the thesis's Oakland training "Building (Facade)" count: 1400 facade + 1401 wall
     assert int(np.isin(data[:, 3], [1400, 1401]).sum()) == 4713
+
+
+def test_the_licences_page_names_every_entry_with_its_licence():
+    page = (REPO / "docs" / "licences.md").read_text()
+    rows = {line.split("|")[1].strip().split()[0].strip("`"): line for line in page.splitlines()
+            if line.startswith("| `")}
+    for path in DATASET_FILES:
+        if path.stem.startswith("synthetic_"):
+            continue
+        doc = _load(path)
+        assert path.stem in rows, f"docs/licences.md has no row for {path.stem}"
+        licence = (doc.get("sample") or {}).get("licence") or doc["source"]["licence"]
+        head = licence.split(" (")[0].split(":")[0].split(";")[0]
+        assert head.split()[0].lower() in rows[path.stem].lower(), (path.stem, head, rows[path.stem])
+        for item in (doc.get("sample") or {}).get("files", []):
+            commit = item["url"].split("/")[5]
+            assert commit in rows[path.stem], (path.stem, commit)

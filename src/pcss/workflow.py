@@ -16,6 +16,7 @@ from typing import Any
 
 from pcss.datasets import synthetic as synth
 from pcss.datasets.registry import load_dataset
+from pcss.datasets.samples import absent_message, is_sample, missing_files
 from pcss.errors import ConfigError
 from pcss.features import registry
 from pcss.features.neighbourhoods import Neighbourhood
@@ -51,6 +52,32 @@ def validate_config(config: dict, where: str = "config") -> dict:
     _check_synthetic_keys(config.get("synthetic") or {}, where)
     _check_features(config, where)
     return config
+
+
+def leave_out_absent_samples(config: dict) -> tuple[dict, list[str], list[str]]:
+    """The config without the real samples whose files are absent, the samples of the run
+    (present or not), and one line per absent one.
+
+    A sample (a registry entry with a ``sample`` section) is left out of every section keyed by
+    dataset (``datasets``, ``features``, ``classic/experiments``, ``ranking/datasets``), so that
+    its jobs are not planned and the rest of the run goes on. Decided from the files alone.
+    """
+    samples = [n for n in config["datasets"] if is_sample(load_dataset(n, config["dataset_dirs"]))]
+    absent = [n for n in samples if missing_files(load_dataset(n, config["dataset_dirs"]))]
+    if not absent:
+        return config, samples, []
+    messages = [absent_message(load_dataset(n, config["dataset_dirs"])) for n in absent]
+    out = dict(config)
+    out["datasets"] = {k: v for k, v in config["datasets"].items() if k not in absent}
+    out["features"] = {k: v for k, v in config["features"].items() if k not in absent}
+    for section, key in (("classic", "experiments"), ("ranking", "datasets")):
+        if config.get(section):
+            kept = {k: v for k, v in (config[section].get(key) or {}).items() if k not in absent}
+            if kept:
+                out[section] = {**config[section], key: kept}
+            else:                       # a stage with nothing left to do is left out whole
+                out.pop(section)
+    return out, samples, messages
 
 
 def report_sections(config: dict, where: str = "config") -> list[dict[str, Any]]:

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from pcss.errors import ConfigError
-from pcss.workflow import run_splits, validate_config
+from pcss.workflow import leave_out_absent_samples, run_splits, validate_config
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,3 +40,25 @@ def test_wrong_key_or_value_is_named(demo_config, mutate, needle):
     mutate(config)
     with pytest.raises(ConfigError, match=needle):
         validate_config(config)
+
+
+def test_absent_samples_are_left_out_of_every_section(demo_config, monkeypatch, tmp_path):
+    monkeypatch.setenv("PCSS_SHARED_DATA", str(tmp_path / "nothing here"))
+    config = validate_config(copy.deepcopy(demo_config))
+    kept, samples, lines = leave_out_absent_samples(config)
+    assert samples == ["autzen", "oakland_sample", "rellis3d_sample", "semantickitti_sample"]
+    assert [line.split()[2] for line in lines] == samples
+    assert all(str(tmp_path / "nothing here") in line and "snakemake samples" in line for line in lines)
+    assert set(kept["datasets"]) == {"synthetic_als", "synthetic_mls", "synthetic_frames"}
+    assert set(kept["features"]) == {"synthetic_als", "synthetic_mls"}
+    assert set(kept["classic"]["experiments"]) == {"synthetic_als"}
+    assert set(kept["ranking"]["datasets"]) == {"synthetic_mls"}
+    assert set(config["datasets"]) > set(kept["datasets"])          # the input is not changed
+    # a stage left with nothing to do goes whole; present samples stay
+    only_autzen = copy.deepcopy(config)
+    only_autzen["classic"]["experiments"] = {"autzen": config["classic"]["experiments"]["autzen"]}
+    assert "classic" not in leave_out_absent_samples(only_autzen)[0]
+    (tmp_path / "nothing here" / "als").mkdir(parents=True)
+    (tmp_path / "nothing here" / "als" / "autzen_class.las").write_bytes(b"present")
+    kept, _, lines = leave_out_absent_samples(config)
+    assert "autzen" in kept["datasets"] and "autzen" in kept["classic"]["experiments"] and len(lines) == 3

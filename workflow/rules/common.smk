@@ -6,6 +6,7 @@ from pcss.workflow import run_splits
 from pcss.io.tiles import tile_paths
 import pcss.datasets.download as acquisition
 from pcss.datasets.registry import load_dataset
+from pcss.datasets.samples import missing_files
 
 RUN_SPLITS = run_splits(config)
 RUN_DATASETS = sorted({name for name, _ in RUN_SPLITS})
@@ -35,6 +36,12 @@ DEFAULT_TARGETS = [f"{SUMMARY}.csv", f"{SUMMARY}.md"]
 
 def dataset(name):
     return load_dataset(name, DATASET_DIRS)
+
+
+# The run's real samples with files missing (the Snakefile left them out of the run): what
+# `snakemake samples` fetches.
+MISSING_SAMPLE_FILES = {name: [str(p) for p in missing_files(dataset(name))] for name in RUN_SAMPLES}
+MISSING_SAMPLE_FILES = {name: files for name, files in MISSING_SAMPLE_FILES.items() if files}
 
 
 # Where downloads, checksums and extraction manifests go: <datasets_root>/<name>/... (validate_config

@@ -1,5 +1,8 @@
 # Acquisition of the real datasets: download each archive of a registry entry (resumable,
-# verified), then extract it into the dataset's raw folder. The convert checkpoint waits for the
+# verified), then extract it into the dataset's raw folder; and the real samples' files, only on
+# the explicit target `snakemake samples` (each pinned to a commit, checked by its sha256).
+# The convert checkpoint waits for the extraction manifests only when the raw files are not
+# already there (common.smk, raw_inputs). The convert checkpoint waits for the
 # extraction manifests only when the raw files are not already there (common.smk, raw_inputs).
 # Offline, or for datasets that need registration, the download job fails with what to fetch
 # and where to put it; `--keep-going` lets every other dataset's jobs run (docs/datasets.md).
@@ -41,3 +44,29 @@ rule extract:
         "../envs/pcss.yaml"
     script:
         "../scripts/extract.py"
+
+
+# One job per sample of the run with files missing; its outputs are only the missing files, so a
+# file already there (in a folder PCSS_SHARED_DATA names) is never deleted to be fetched again.
+for _name, _files in MISSING_SAMPLE_FILES.items():
+
+    rule:
+        name:
+            f"fetch_sample_{_name}"
+        output:
+            _files,
+        params:
+            dataset=_name,
+            dataset_dirs=DATASET_DIRS,
+        log:
+            f"logs/samples/{_name}.log",
+        localrule: True
+        conda:
+            "../envs/pcss.yaml"
+        script:
+            "../scripts/fetch_sample.py"
+
+
+rule samples:
+    input:
+        [f for files in MISSING_SAMPLE_FILES.values() for f in files],

@@ -19,7 +19,6 @@ import importlib
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
-import numpy as np
 import pyarrow as pa
 
 from pcss.errors import CloudFormatError

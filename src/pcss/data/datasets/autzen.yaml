@@ -1,4 +1,4 @@
-# Real ALS sample (PDAL test file), shipped in ../shared/data (not in this repository).
+# Real ALS sample (PDAL test file, 110,000 points). A sample: used where its files are, fetched by `snakemake samples`.
 name: autzen
 description: >-
   Autzen stadium (Oregon), airborne LiDAR with ASPRS classes; 110,000 points. A real labelled
@@ -19,6 +19,12 @@ source:
     (EPSG:2994, Oregon GIC Lambert (ft)). We follow the file; the two differ by 2 ppm
     (2 mm over this 360 m extent).
 location: "${PCSS_SHARED_DATA}"
+sample:
+  licence: "PDAL's test data, distributed under PDAL's LICENSE.txt; fetched from PDAL's repository, not copied into pcss"
+  files:
+    - path: als/autzen_class.las
+      url: "https://raw.githubusercontent.com/PDAL/PDAL/848185218625dfe3a6be6e158a5c99b9d8a497fd/test/data/las/autzen_class.las"
+      sha256: d677a38cd6e784438e0a13c3fbc89fe106e08888b74244f561ff0bd9be32ddc9
 format: las
 read: {}
 unit: foot

@@ -1,5 +1,5 @@
-# CMU Oakland 3-D (thesis Chapter 2). Facts: DATASETS.md section 3, thesis 2.4.1, and the
-# header of the real sample ../shared/data/mls/oakland_part3_an.xyz_label_conf.
+# CMU Oakland 3-D (thesis Chapter 2). Facts: the dataset's page and publication, thesis 2.4.1,
+# and the header of the real sample mls/oakland_part3_an.xyz_label_conf (oakland_sample.yaml).
 name: oakland
 description: >-
   CMU Oakland 3-D MLS point clouds (cvpr09 release): training, validation and testing parts,

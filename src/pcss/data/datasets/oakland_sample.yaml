@@ -1,4 +1,4 @@
-# Real MLS sample: one Oakland 3-D part, shipped in ../shared/data (not in this repository).
+# Real MLS sample: one Oakland 3-D part (100,000 points). A sample: used where its files are, fetched by `snakemake samples`.
 name: oakland_sample
 description: >-
   CMU Oakland 3-D, part3_an (100,000 points, full ontology labels): the part the thesis's
@@ -23,6 +23,12 @@ source:
     ontology. All confidences are 2 (ground truth). Label 9999 (210 points) is in neither the
     header nor any ontology found.
 location: "${PCSS_SHARED_DATA}"
+sample:
+  licence: "unknown (the repository holding it has no licence file); fetched from its source, never redistributed by pcss"
+  files:
+    - path: mls/oakland_part3_an.xyz_label_conf
+      url: "https://raw.githubusercontent.com/colegulino/Point-Cloud-Segmentation/1234e124a787de6aa2f829e8849887019e51c006/Data/cmu_oakland_data/oakland_part3_an.xyz_label_conf"
+      sha256: 30f93b1f2ca9a4481e295d41f7a9ee6b88c2385463453a7e69332cb76f29b247
 format: oakland
 read: {}
 unit: m

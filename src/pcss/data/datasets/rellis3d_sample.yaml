@@ -1,4 +1,4 @@
-# Real scan sample: one RELLIS-3D Ouster frame, shipped in ../shared/data (not in this repository).
+# Real scan sample: one RELLIS-3D Ouster frame. A sample: used where its files are, fetched by `snakemake samples`.
 name: rellis3d_sample
 description: >-
   One RELLIS-3D frame (000104, Ouster OS1-64, 131,072 points = 64 x 2048, 53,364 zero
@@ -18,6 +18,15 @@ source:
     ring i % 64, column i // 64 (each ring's elevation spreads < 1e-6 deg; grouped row-major a
     "ring" spreads ~6 deg); see pcss.io.kitti and tests/io.
 location: "${PCSS_SHARED_DATA}"
+sample:
+  licence: "CC BY-NC-SA 3.0 (non-commercial): fetched from its source, never redistributed by pcss"
+  files:
+    - path: scans/rellis3d/000104.bin
+      url: "https://raw.githubusercontent.com/unmannedlab/RELLIS-3D/c17a118fcaed1559f03cc32cc3a91dedc557f8b8/utils/example/000104.bin"
+      sha256: ed81a9c3636d55b17d78058c72545d5d22419beecf174d50596d23ae178752af
+    - path: scans/rellis3d/000104.label
+      url: "https://raw.githubusercontent.com/unmannedlab/RELLIS-3D/c17a118fcaed1559f03cc32cc3a91dedc557f8b8/utils/example/000104.label"
+      sha256: 9b8c65b710873e931af4ac6dfc7d3dd2298696514ab721e50300bd55ad5b634e
 format: kitti
 read:
   grid: {rings: 64, columns: 2048, order: column_major}

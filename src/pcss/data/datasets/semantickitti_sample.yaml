@@ -1,4 +1,4 @@
-# Real scan sample: one SemanticKITTI frame, shipped in ../shared/data (not in this repository).
+# Real scan sample: one SemanticKITTI frame. A sample: used where its files are, fetched by `snakemake samples`.
 name: semantickitti_sample
 description: >-
   One SemanticKITTI frame (sequence 00, scan 000000, Velodyne HDL-64E, 124,668 points), for
@@ -11,7 +11,7 @@ source:
     - "https://s3.eu-central-1.amazonaws.com/avg-kitti/data_odometry_velodyne.zip"
     - "http://semantic-kitti.org/assets/data_odometry_labels.zip"
   registration: false
-  licence: "CC BY-NC-SA 3.0 (sample README); DATASETS.md [3P]: SemanticKITTI CC BY-NC-SA 4.0, KITTI CC BY-NC-SA 3.0"
+  licence: "CC BY-NC-SA 3.0 (the sample's README); SemanticKITTI itself CC BY-NC-SA 4.0 (third-party report), KITTI CC BY-NC-SA 3.0"
   citation: >-
     chenfengxu714/SqueezeSegV3 @ d12c16312e4f634bcf844200b6de87bf841575ca,
     sample_data/sequences/00/velodyne/000000.{bin,label}; data SemanticKITTI
@@ -21,6 +21,15 @@ source:
     Points are not stored as a grid (unlike the RELLIS Ouster frames), so read has no grid.
     The urls are the full dataset's (Open3D-ML download script), not this sample's.
 location: "${PCSS_SHARED_DATA}"
+sample:
+  licence: "CC BY-NC-SA 3.0 (non-commercial; SemanticKITTI data): fetched from its source, never redistributed by pcss"
+  files:
+    - path: scans/semantickitti/00/velodyne/000000.bin
+      url: "https://raw.githubusercontent.com/chenfengxu714/SqueezeSegV3/d12c16312e4f634bcf844200b6de87bf841575ca/sample_data/sequences/00/velodyne/000000.bin"
+      sha256: bf272996d5b6d25cc5589e1089137cb20a98b63bd4823a7fea5631b359f6d68c
+    - path: scans/semantickitti/00/labels/000000.label
+      url: "https://raw.githubusercontent.com/chenfengxu714/SqueezeSegV3/d12c16312e4f634bcf844200b6de87bf841575ca/sample_data/sequences/00/labels/000000.label"
+      sha256: 7fef55d3447e5af16eec9001af713b1aeb5b73d16fc756a5f9fe13ebff83c2ca
 format: kitti
 read: {}
 unit: m

@@ -87,6 +87,30 @@ properties:
     description: facts that are not known (each one a short sentence)
     type: array
     items: {type: string, minLength: 1}
+  sample:
+    description: >-
+      A small real sample that the demo and the tests use when its files are present (at
+      `location`), and that `snakemake samples` fetches from its public source: each file
+      pinned to a commit and verified by its sha256.
+    type: object
+    additionalProperties: false
+    required: [licence, files]
+    properties:
+      licence:
+        description: the sample's licence, and whether it may be redistributed
+        type: string
+        minLength: 1
+      files:
+        type: array
+        minItems: 1
+        items:
+          type: object
+          additionalProperties: false
+          required: [path, url, sha256]
+          properties:
+            path: {type: string, minLength: 1, description: "relative to location"}
+            url: {type: string, pattern: "^https?://\\S+$"}
+            sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
 
 $defs:
   identifier:
