@@ -19,6 +19,7 @@ import numpy as np
 import pyarrow as pa
 
 from pcss.classic import ORDER, build_classifier, fit_model, point_set, predict, training_set
+from pcss.classic.normalise import MODES, normalise
 from pcss.datasets.registry import load_dataset
 from pcss.features import Neighbourhood, compute_features
 from pcss.io import read
@@ -31,6 +32,8 @@ def main() -> None:
     ap.add_argument("--sample", type=int, default=None, help="training sample size (default: all)")
     ap.add_argument("--spec", default="r0.5-1-1.5-2-3")
     ap.add_argument("--classifiers", default=",".join(ORDER))
+    ap.add_argument("--normalisation", default="train", choices=MODES,
+                    help="pcss.classic.normalise mode (per-cloud: each side's own statistics)")
     args = ap.parse_args()
     warnings.filterwarnings("ignore")   # MLP / LR convergence notes; the numbers are what count
     data = Path(os.environ.get("PCSS_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
@@ -58,8 +61,9 @@ def main() -> None:
                 print(f"  {clf:4s} skipped: {len(test)} test points with defined features")
                 continue
             model = build_classifier(clf, threads=args.threads, seed=0)
-            train_s = fit_model(model, train.X, train.y, threads=args.threads)
-            pred, test_s = predict(model, test.X, threads=args.threads)
+            mode = args.normalisation
+            train_s = fit_model(model, normalise(train.X, mode, train.stats), train.y, threads=args.threads)
+            pred, test_s = predict(model, normalise(test.X, mode, test.stats), threads=args.threads)
             m = metrics_dict(confusion_matrix(test.y, pred, len(names)), names,
                              train_seconds=train_s, test_seconds=test_s)
             f1 = [m["per_class"][n]["f1"] for n in names]

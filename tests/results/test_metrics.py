@@ -1,4 +1,4 @@
-"""pcss.metrics against confusion matrices worked out by hand."""
+"""pcss.results.metrics against confusion matrices worked out by hand."""
 
 from __future__ import annotations
 

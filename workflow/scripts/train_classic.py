@@ -18,6 +18,7 @@ info = train_cell(features, tiles, w.scale, w.classifier, p.classifier_params, p
                   sample=data["sample"], seed=data["seed"], threads=snakemake.threads,  # noqa: F821
                   feature_names=data["feature_names"], neighbourhood=data["neighbourhood"],
                   las_codes=p.classes["las_codes"], ignore=p.classes["ignore"],
+                  normalisation=data["normalisation"],
                   run={"dataset": w.dataset, "train_split": data["train_split"],
                        "neighbourhood": data["neighbourhood"], "class_map": p.classes["class_map"]})
 log.info("%s/%s/%s: %d training points (%s), %.2f s; dropped %s", w.dataset, w.scale, w.classifier,

@@ -10,6 +10,11 @@ The features are exactly the model's: its stored neighbourhood spec(s) and featu
 cloud with coordinates scaled to metres (``to_metres``; the radii are metres). ``height`` is
 z in metres, as in training (z of the cloud times ``to_metres``, its offset added back).
 
+A model trained with a per-cloud normalisation (``pcss.classic.normalise``) scales the
+features with the statistics of ``cloud`` itself, as the workflow scaled each split's: the labels
+then depend on the cloud they are computed in (a cut-out of a file may be labelled
+differently from the whole file).
+
 Points whose features are undefined at the model's support (fewer neighbours than a covariance
 needs) cannot be classified by it. ``fill="nearest"`` (default) gives them the class of the
 nearest classified point (3-D), so that every point has a class; ``fill="none"`` writes
@@ -76,7 +81,8 @@ def predict_cloud(saved, cloud: pa.Table, *, to_metres: float = 1.0, threads: in
                   undefined_code: int | None = None) -> CloudPrediction:
     """Classify every point of ``cloud`` (a canonical table) with ``saved`` (see module doc)."""
     from pcss.classic.classifiers import predict
-    from pcss.classic.jobs import set_threads
+    from pcss.classic.jobs import model_normalisation, set_threads
+    from pcss.classic.normalise import CloudStats, normalise
     from pcss.io import canonical
 
     if fill not in ("nearest", "none"):
@@ -94,6 +100,8 @@ def predict_cloud(saved, cloud: pa.Table, *, to_metres: float = 1.0, threads: in
     xyz = np.column_stack([cloud.column(a).to_numpy().astype(np.float64) + float(o)
                            for a, o in zip("xyz", offset)]) * float(to_metres)
     X = model_features(saved, xyz, threads)
+    # a per-cloud mode scales with this cloud's own statistics, as the workflow does a split's
+    X = normalise(X, model_normalisation(saved), CloudStats.of(X))
     defined = np.isfinite(X).all(axis=1)
     index = np.full(n, INDEX_UNDEFINED, dtype=np.int16)
     set_threads(saved.pipeline, threads)

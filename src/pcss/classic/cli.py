@@ -13,6 +13,11 @@ file), predicts every point and writes OUT:
   the input's own classification kept as the extra-bytes field ``label``;
 - Parquet / PLY: the same columns, the prediction under ``--column`` (default ``class``).
 
+A model trained with a per-cloud normalisation (experiment option ``normalisation:
+per_cloud_zscore`` or ``per_cloud_minmax``) scales the features with the statistics of IN as a
+whole, as the workflow scaled each split: a point's label then depends on the cloud it is
+labelled in (its extent and its mix of classes), so label whole files, not cut-outs of them.
+
 Coordinates are taken as metres unless ``--unit`` or ``--to-metres`` says otherwise (the
 model's radii are metres; Autzen's file is in feet: ``--unit foot``). Model files are pickles:
 load only models you made or trust.

@@ -26,6 +26,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from pcss.classic.normalise import CloudStats
 from pcss.errors import ConfigError
 from pcss.features.columns import scale_columns, scale_name
 from pcss.features.reader import read_tile_points
@@ -57,6 +58,9 @@ class PointSet:
     # different supports, each with its own dropped points, line up on it (figures).
     index: np.ndarray | None = None   # int64 (n,)
     core_points: int | None = None    # how many core points the tiles hold in all
+    # The columns' statistics over every core point of the tiles (the whole split), before
+    # anything is dropped: what a per-cloud normalisation scales with (pcss.classic.normalise).
+    stats: CloudStats | None = None
 
     def __len__(self) -> int:
         return int(self.y.shape[0])
@@ -74,8 +78,10 @@ def point_set(features: Iterable, tiles: Iterable, scale: Any,
     Xs, ys, xyzs, indices = [], [], [], []
     dropped = {"non_core": 0, "ignored": 0, "undefined_features": 0}
     n_core = 0
+    stats = CloudStats.empty(len(columns))
     for f, t in zip(features, tiles):
         points = read_tile_points(f, t, columns, with_xyz=with_xyz)
+        stats.add(points.values)
         labelled = points.classes != ignore
         defined = np.isfinite(points.values).all(axis=1)
         keep = labelled & defined
@@ -89,7 +95,7 @@ def point_set(features: Iterable, tiles: Iterable, scale: Any,
         n_core += len(points)
     return PointSet(np.concatenate(Xs), np.concatenate(ys), columns, dropped,
                     np.concatenate(xyzs) if with_xyz else None,
-                    np.concatenate(indices).astype(np.int64), n_core)
+                    np.concatenate(indices).astype(np.int64), n_core, stats)
 
 
 def sample(points: PointSet, size: int | None, seed: int) -> PointSet:
@@ -98,14 +104,15 @@ def sample(points: PointSet, size: int | None, seed: int) -> PointSet:
     n = len(points)
     if size is None or size >= n:
         return PointSet(points.X, points.y, points.columns, {**points.dropped, "not_sampled": 0},
-                        points.xyz, points.index, points.core_points)
+                        points.xyz, points.index, points.core_points, points.stats)
     if size <= 0:
         raise ConfigError(f"training sample size must be positive, got {size}")
     idx = np.sort(np.random.default_rng(seed).choice(n, size=int(size), replace=False))
     return PointSet(points.X[idx], points.y[idx], points.columns,
                     {**points.dropped, "not_sampled": n - int(size)},
                     None if points.xyz is None else points.xyz[idx],
-                    None if points.index is None else points.index[idx], points.core_points)
+                    None if points.index is None else points.index[idx], points.core_points,
+                    points.stats)
 
 
 def training_set(features: Iterable, tiles: Iterable, scale: Any,

@@ -33,6 +33,8 @@ from pcss.classic.classifiers import CLASSIFIERS, build_classifier, canonical_na
 from pcss.classic.data import point_set, scale_name, training_set
 from pcss.classic.importance import forest_importance
 from pcss.classic.model_io import load_model, save_model
+from pcss.classic.normalise import DEFAULT as DEFAULT_NORMALISATION
+from pcss.classic.normalise import check_mode, normalise, record
 from pcss.features.columns import split_column
 from pcss.io.atomic import write_json
 from pcss.results.importance import importance_document
@@ -54,6 +56,11 @@ def classic_run(classifier: str, scale: str, dataset: str | None, split: str | N
                     variant_label=scale[0].upper() + scale[1:], **extra)
 
 
+def model_normalisation(saved) -> str:
+    """The normalisation mode a model was trained with (``train`` for models without one)."""
+    return check_mode((saved.metadata.get("normalisation") or {}).get("mode", DEFAULT_NORMALISATION))
+
+
 def set_threads(model, threads: int | None) -> None:
     """Set ``n_jobs`` of a fitted pipeline's estimator (when it has one) to ``threads``."""
     est = model[-1] if hasattr(model, "steps") else model
@@ -71,13 +78,17 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
                info_path=None, sample: int | None, seed: int, threads: int = 1,
                feature_names: Sequence[str] | None = None, neighbourhood: str | None = None,
                las_codes: Sequence[int] | None = None, ignore: int = -1,
+               normalisation: str = DEFAULT_NORMALISATION,
                run: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Fit ``classifier`` on the training sample of one support; save model (+ info JSON).
 
-    ``run``: the dataset and what else identifies the cell (``dataset``, ``train_split``, ...).
+    ``normalisation``: ``pcss.classic.normalise`` mode (per-cloud modes scale the sample with
+    the statistics of the whole training split). ``run``: the dataset and what else
+    identifies the cell (``dataset``, ``train_split``, ...).
     Returns the info dict. ValueError when no training point has defined features.
     """
     scale = scale_name(scale)
+    check_mode(normalisation)
     run = dict(run or {})
     train = training_set(features, tiles, scale, size=sample, seed=seed,
                          feature_names=feature_names, ignore=ignore)
@@ -94,7 +105,7 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
         log.info("%s: %d labelled core points dropped for undefined features",
                  where, train.dropped["undefined_features"])
     model = build_classifier(classifier, params, threads=threads, seed=seed)
-    seconds = fit_model(model, train.X, train.y, threads=threads)
+    seconds = fit_model(model, normalise(train.X, normalisation, train.stats), train.y, threads=threads)
     info = {
         **run, "classifier": canonical_name(classifier), "scale": scale,
         "params": dict(params or {}), "seed": seed, "sample": sample, "threads": threads,
@@ -102,6 +113,8 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
         "classes_without_training_points": absent, "dropped": train.dropped,
         "feature_columns": train.columns, "class_names": list(class_names), "ignore": ignore,
         "las_codes": None if las_codes is None else [int(c) for c in las_codes],
+        "normalisation": record(normalisation, train.stats if normalisation != "train" else None,
+                                train.columns),
         "estimator": repr(model[-1]),
     }
     # radius columns say their own neighbourhood (r1.5); a kNN / min-count scale needs its spec
@@ -124,7 +137,8 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str
         raise ValueError(f"{model_path}: trained on {saved.feature_columns}, the test tables give "
                          f"{test.columns}")
     set_threads(saved.pipeline, threads)
-    pred, test_seconds = predict(saved.pipeline, test.X, threads=threads)
+    mode = model_normalisation(saved)
+    pred, test_seconds = predict(saved.pipeline, normalise(test.X, mode, test.stats), threads=threads)
     names = saved.class_names
     cm = confusion_matrix(test.y, pred, len(names))
     run = classic_run(meta["classifier"], scale, meta.get("dataset"), split,
@@ -137,7 +151,7 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str
     config = {"classifier": meta.get("classifier"), "params": meta.get("params", {}),
               "seed": meta.get("seed"), "sample": meta.get("sample"),
               "neighbourhood": meta.get("neighbourhood"), "threads": threads,
-              "feature_columns": saved.feature_columns}
+              "feature_columns": saved.feature_columns, "normalisation": mode}
     kwargs = dict(train_seconds=meta.get("train_seconds"), test_seconds=test_seconds,
                   dropped=dropped, config=config, run=run, extra=extra)
     doc = (metrics_json(metrics_path, cm, names, **kwargs) if metrics_path is not None
@@ -166,7 +180,8 @@ def importance_cell(model_path, test_sets: Iterable[tuple[Sequence, Sequence]], 
     if permutation:
         sets = [point_set(f, t, scale, saved.features, ignore=meta.get("ignore", -1))
                 for f, t in test_sets]
-        X = np.concatenate([s.X for s in sets])
+        mode = model_normalisation(saved)
+        X = np.concatenate([normalise(s.X, mode, s.stats) for s in sets])
         y = np.concatenate([s.y for s in sets])
         points = int(len(y))
     set_threads(saved.pipeline, threads)

@@ -24,6 +24,7 @@ from typing import Any, Mapping
 from pcss.classic.classifiers import ORDER, build_classifier
 from pcss.classic.codes import las_codes
 from pcss.classic.data import CHAPTER2_FEATURES, THESIS_TRAIN_SAMPLE, chapter2_columns, scale_name
+from pcss.classic.normalise import DEFAULT as DEFAULT_NORMALISATION
 from pcss.classic.sizing import job_threads
 from pcss.datasets.registry import load_dataset
 from pcss.errors import ConfigError
@@ -43,12 +44,14 @@ class Experiment:
     sample: int | None
     seed: int
     classifiers: tuple[str, ...]
+    normalisation: str = DEFAULT_NORMALISATION
 
     def data_settings(self, feature_names) -> dict[str, Any]:
         """What a training job's result depends on besides its classifier's parameters."""
         return {"train_split": self.train, "neighbourhood": self.neighbourhood,
                 "sample": self.sample, "seed": self.seed,
-                "feature_names": None if feature_names is None else list(feature_names)}
+                "feature_names": None if feature_names is None else list(feature_names),
+                "normalisation": self.normalisation}
 
 
 def _scales(spec: str) -> list[str]:
@@ -127,7 +130,8 @@ class ClassicPlan:
                 neighbourhood=exp["neighbourhood"], supports=tuple(supports),
                 sample=exp.get("sample", THESIS_TRAIN_SAMPLE),
                 seed=int(exp.get("seed", config.get("seed", 0))),
-                classifiers=tuple(c for c in self.classifiers if c in chosen))
+                classifiers=tuple(c for c in self.classifiers if c in chosen),
+                normalisation=exp.get("normalisation", DEFAULT_NORMALISATION))
         self.importance = dict(section.get("importance") or {})
         self.importance.setdefault("classifier", "rf")
         self.report = dict(section.get("report") or {})

@@ -2,9 +2,9 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: pcss Chapter 2 grid (config key `classic`)
 description: >
   Eight scikit-learn classifiers x supports (scales) x datasets, thesis Chapter 2. Validated at
-  start-up by pcss.config.validate_config (this schema, defaults filled) and
-  pcss.classic.config.check_classic (cross-checks against the run's datasets, splits, feature
-  specs and the classifiers' own parameters). Jobs: workflow/rules/ml.smk.
+  start-up by pcss.workflow.validate_config (this schema, defaults filled) and
+  pcss.classic.plan.ClassicPlan (cross-checks against the run's datasets, splits, feature
+  specs and the classifiers' own parameters). Jobs: workflow/rules/classic.smk.
 type: object
 additionalProperties: false
 required: [experiments]
@@ -95,6 +95,14 @@ properties:
             Default 970,000 (the thesis's Dublin City sample).
           type: [integer, "null"]
           minimum: 1
+        normalisation:
+          description: >
+            How the feature columns are scaled before the classifier (pcss.classic.normalise):
+            train (the pipeline's StandardScaler fitted on the training sample, alone),
+            per_cloud_zscore / per_cloud_minmax (first each cloud's columns with that cloud's
+            own mean and standard deviation / minimum and maximum; a cloud = the whole split,
+            or the file pcss predict labels). Default train.
+          enum: [train, per_cloud_zscore, per_cloud_minmax]
         seed:
           description: Seed of the sample and of the classifiers' random_state (default the run's `seed`).
           type: integer

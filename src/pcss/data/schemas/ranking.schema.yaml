@@ -3,8 +3,8 @@ title: pcss run config, ranking section (thesis Chapter 4, first half)
 description: >
   Which datasets of the run get their features ranked (IG, Chi², ReliefF, RF importance),
   selected and turned into input subsets, and from which feature tables. Validated by
-  pcss.config.validate_config; cross-checked against the rest of the run config (datasets,
-  splits, features:) by pcss.selection.stage.check_ranking. Unknown keys are errors.
+  pcss.workflow.validate_config; cross-checked against the rest of the run config (datasets,
+  splits, features:) by pcss.selection.stage.ranking_plans. Unknown keys are errors.
   Outputs: results/ranking/<dataset>/<nbhd>/{scores,scoring,selection,subsets}.json and
   figures/<dataset>_<method>.png; results/subsets/<dataset>/<split>/<subset>/<tile>.parquet
   with a manifest.json per subset and split.
