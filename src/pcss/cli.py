@@ -12,6 +12,7 @@ import numpy as np
 from pcss import __version__, io
 from pcss.classic.cli import add_predict_parser
 from pcss.errors import CloudFormatError, ConfigError
+from pcss.io.atomic import refuse_overwriting_inputs
 from pcss.features.cli import add_features_parser
 from pcss.selection.cli import add_rank_parser
 
@@ -28,6 +29,7 @@ def _info(args: argparse.Namespace) -> None:
 
 
 def _convert(args: argparse.Namespace) -> None:
+    refuse_overwriting_inputs(args.output, args.input)
     spec = json.loads(args.spec) if args.spec else {}
     table = io.read(args.input, args.format, offset=args.offset, unit=args.unit, **spec)
     io.write(table, args.output, args.output_format)

@@ -77,8 +77,10 @@ def run_predict(args: argparse.Namespace) -> None:
     from pcss.classic.apply import predict_cloud, with_prediction
     from pcss.io.units import unit_factor
     from pcss.classic.model_io import load_model
+    from pcss.io.atomic import refuse_overwriting_inputs
 
     logging.basicConfig(level=logging.WARNING)
+    refuse_overwriting_inputs(args.output, args.input, args.model)
     try:
         saved = load_model(args.model)
     except ValueError as exc:            # names the file already

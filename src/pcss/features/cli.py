@@ -12,6 +12,7 @@ from pcss.errors import ConfigError
 from pcss.features.compute import compute_features
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
+from pcss.io.atomic import refuse_overwriting_inputs
 from pcss.io.units import UNITS_TO_METRES
 
 
@@ -51,6 +52,7 @@ def specs_from_args(args: argparse.Namespace) -> list[Neighbourhood]:
 
 
 def run_features(args: argparse.Namespace) -> None:
+    refuse_overwriting_inputs(args.output, args.input)
     specs = specs_from_args(args)
     names = resolve(args.features)
     cloud = io.read(args.input, args.format)

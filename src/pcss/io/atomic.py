@@ -70,3 +70,21 @@ def write_json(path: str | Path, document: Any, indent: int = 2) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(json_safe(document), indent=indent, allow_nan=False) + "\n")
     return path
+
+
+def refuse_overwriting_inputs(output: str | Path, *inputs: str | Path | None) -> None:
+    """ConfigError when ``output`` would replace one of ``inputs``: the same path once links are
+    resolved, or the same file under another name (a hard link). Call it before any work, so
+    that a command refused leaves everything as it was."""
+    from pcss.errors import ConfigError
+
+    out = Path(output)
+    for given in inputs:
+        if given is None:
+            continue
+        source = Path(given)
+        same = out.resolve() == source.resolve()
+        if not same and out.exists() and source.exists():
+            same = os.path.samefile(out, source)
+        if same:
+            raise ConfigError(f"{output}: the output is the input {given}; write to another file")

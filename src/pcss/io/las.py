@@ -15,6 +15,7 @@ extra-bytes column, which CloudCompare shows as a scalar field).
 from __future__ import annotations
 
 import datetime as dt
+import base64
 import json
 import re
 from pathlib import Path
@@ -34,6 +35,7 @@ _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red",
 _SCAN_ANGLE_STEP = 0.006
 _FIXED_DATE = dt.date(2000, 1, 1)
 _PCSS_VLR = ("pcss", 1)
+_GEOTIFF_RECORDS = (34735, 34736, 34737)
 _MAX_VLR_BYTES = 65000
 # Point formats each version may hold (LAS specifications 1.2, 1.3, 1.4).
 _FORMATS_BY_VERSION = {"1.2": range(0, 4), "1.3": range(0, 6), "1.4": range(0, 11)}
@@ -169,7 +171,20 @@ def _metadata(path: Path, header: laspy.LasHeader, stored: dict[str, Any]) -> di
         "creation_date": header.creation_date.isoformat() if header.creation_date else None,
         "global_encoding": int(header.global_encoding.value),
     }
+    geotiff = _geotiff(header)
+    if geotiff:
+        meta["las"]["geotiff"] = geotiff
     return meta
+
+
+def _geotiff(header: laspy.LasHeader) -> dict[str, str]:
+    """The GeoTIFF key records (GeoKeyDirectory, doubles, ASCII) as base64, so that a LAS
+    written from this cloud carries them again byte for byte."""
+    out = {}
+    for vlr in header.vlrs:
+        if vlr.user_id == "LASF_Projection" and vlr.record_id in _GEOTIFF_RECORDS:
+            out[str(vlr.record_id)] = base64.b64encode(vlr.record_data_bytes()).decode("ascii")
+    return out
 
 
 # ----------------------------------------------------------------------------- units
@@ -282,6 +297,9 @@ def _header(table: pa.Table, meta: dict, fmt: int, version: str,
     header.generating_software = "pcss"  # not laspy's version string: same bytes across upgrades
     if las_meta.get("version") == version and las_meta.get("global_encoding") is not None:
         header.global_encoding.value = int(las_meta["global_encoding"])
+    for record, data in sorted((las_meta.get("geotiff") or {}).items()):
+        header.vlrs.append(laspy.VLR(user_id="LASF_Projection", record_id=int(record),
+                                     description="GeoTIFF keys", record_data=base64.b64decode(data)))
     crs = meta.get("crs")
     if isinstance(crs, str) and re.match(r"\s*(PROJCS|GEOGCS|COMPD_CS|GEOCCS|PROJCRS|GEOGCRS|COMPOUNDCRS)\[", crs):
         header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(crs))

@@ -19,6 +19,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pcss.errors import CloudFormatError, ConfigError
+from pcss.io.atomic import refuse_overwriting_inputs
 from pcss.selection.config import load_subsets_config
 from pcss.selection.data import feature_columns
 from pcss.selection.files import write_scores_json
@@ -71,6 +72,8 @@ def _settings(args: argparse.Namespace, methods: list[str]) -> dict[str, dict]:
 
 
 def run_rank(args: argparse.Namespace) -> None:
+    refuse_overwriting_inputs(args.out, args.features, args.labels_from,
+                              args.config if args.config and Path(args.config).suffix else None)
     methods = [m.strip() for m in args.method.split(",") if m.strip()]
     unknown = [m for m in methods if m not in SCORERS]
     if unknown or not methods:
