@@ -30,7 +30,12 @@ def _info(args: argparse.Namespace) -> None:
 
 def _convert(args: argparse.Namespace) -> None:
     refuse_overwriting_inputs(args.output, args.input)
-    spec = json.loads(args.spec) if args.spec else {}
+    try:
+        spec = json.loads(args.spec) if args.spec else {}
+    except ValueError as exc:
+        raise ConfigError(f"--spec: not valid JSON ({exc})") from None
+    if not isinstance(spec, dict):
+        raise ConfigError(f"--spec: expected a JSON object of reader options, got {args.spec}")
     table = io.read(args.input, args.format, offset=args.offset, unit=args.unit, **spec)
     io.write(table, args.output, args.output_format)
     print(f"{args.output}: {table.num_rows} points")
@@ -68,6 +73,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.run(args)
     except (CloudFormatError, ConfigError) as exc:
         print(f"pcss: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:   # an output folder, a read-only file, a full disk: name the file
+        where = exc.filename or "pcss"
+        print(f"pcss: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     return 0
 

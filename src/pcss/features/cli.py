@@ -38,24 +38,39 @@ def add_features_parser(subparsers) -> None:
 
 
 def specs_from_args(args: argparse.Namespace) -> list[Neighbourhood]:
+    """The neighbourhoods the options ask for; ConfigError naming the option otherwise."""
     specs = []
     if args.radii:
-        specs.append(Neighbourhood.radius(*args.radii))
-    for count, make in ((args.knn, Neighbourhood.knn), (args.min_count, Neighbourhood.min_count)):
+        specs.append(_spec("--radii", Neighbourhood.radius, *args.radii))
+    for option, count, make in (("--knn", args.knn, Neighbourhood.knn),
+                                ("--min-count", args.min_count, Neighbourhood.min_count)):
         if count is not None:
             if args.max_dist is None:
                 raise ConfigError("--knn and --min-count need --max-dist")
-            specs.append(make(count, args.max_dist))
+            specs.append(_spec(f"{option} / --max-dist", make, count, args.max_dist))
     if not specs:
         raise ConfigError("give --radii, or --knn/--min-count with --max-dist")
     return specs
 
 
+def _spec(option: str, make, *values) -> Neighbourhood:
+    try:
+        return make(*values)
+    except ValueError as exc:
+        raise ConfigError(f"{option}: {exc}") from None
+
+
 def run_features(args: argparse.Namespace) -> None:
     refuse_overwriting_inputs(args.output, args.input)
     specs = specs_from_args(args)
-    names = resolve(args.features)
+    try:
+        names = resolve(args.features)
+    except ValueError as exc:
+        raise ConfigError(f"--features: {exc}") from None
     cloud = io.read(args.input, args.format)
+    intensity = cloud.column("intensity").to_numpy() if "intensity" in cloud.column_names else None
+    if "intensity" in names and intensity is None:
+        raise ConfigError(f"--features intensity: {args.input} has no intensity field")
     scale = UNITS_TO_METRES[args.unit]
     xyz = pa.table({c: cloud.column(c) for c in "xyz"}).to_pandas().to_numpy() * scale
     columns: dict = {}
@@ -63,7 +78,7 @@ def run_features(args: argparse.Namespace) -> None:
         with tqdm(total=len(xyz), desc=f"features {spec}", unit=" points", unit_scale=True,
                   mininterval=2, disable=None) as bar:   # disable=None: only on a terminal
             columns.update(compute_features(xyz, spec, names, threads=args.threads,
-                                            progress=bar.update))
+                                            intensity=intensity, progress=bar.update))
     if io.infer_format(args.output) == "parquet":
         from pcss.io.parquet import write_feature_parquet
 

@@ -7,6 +7,7 @@ complete, and never clobbers a good file that was already there.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
@@ -23,6 +24,8 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     compression) from the extension behave as they would on the real name.
     """
     target = Path(target)
+    if target.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "the output is a folder, not a file", str(target))
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".tmp" + target.suffix,
                                dir=target.parent)

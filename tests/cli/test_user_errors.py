@@ -1,0 +1,67 @@
+"""Plain user mistakes on the command line: `pcss: error:` naming the option or file, exit 2,
+nothing written (no traceback)."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from pcss import io
+from pcss.cli import main
+
+
+@pytest.fixture()
+def cloud(tmp_path):
+    rng = np.random.default_rng(1)
+    n = 400
+    table = io.make_table({"x": rng.random(n) * 10, "y": rng.random(n) * 10, "z": rng.random(n),
+                           "class": rng.integers(0, 2, n).astype(np.int32)})
+    path = tmp_path / "cloud.parquet"
+    io.write(table, path)
+    return path
+
+
+@pytest.mark.parametrize("options, words", [
+    (["--radii", "-1"], "--radii: neighbourhood radii must be positive"),
+    (["--radii", "0"], "--radii: neighbourhood radii must be positive"),
+    (["--radii", "nan"], "--radii: neighbourhood radii must be positive"),
+    (["--knn", "0", "--max-dist", "1"], "--knn / --max-dist: a knn neighbourhood needs a count >= 1"),
+    (["--min-count", "0", "--max-dist", "1"], "--min-count / --max-dist: a min neighbourhood needs a count"),
+    (["--knn", "5", "--max-dist", "-1"], "--knn / --max-dist: neighbourhood radii must be positive"),
+    (["--radii", "1", "--features", "planarty"], "--features: unknown feature 'planarty'"),
+    (["--radii", "1", "--features", "intensity"], "--features intensity: .*cloud.parquet has no intensity"),
+])
+def test_bad_feature_options(cloud, tmp_path, capsys, options, words):
+    out = tmp_path / "out.parquet"
+    assert main(["features", str(cloud), str(out), *options]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pcss: error: ") and re.search(words, err), err
+    assert not out.exists() and "Traceback" not in err
+
+
+def test_features_uses_the_clouds_intensity(cloud, tmp_path):
+    table = io.read(cloud)
+    table = table.append_column("intensity", io.read(cloud).column("z").cast("float32"))
+    src = tmp_path / "with_intensity.parquet"
+    io.write(table, src)
+    out = tmp_path / "out.parquet"
+    assert main(["features", str(src), str(out), "--radii", "1", "--features", "intensity", "planarity"]) == 0
+    assert np.allclose(pq.read_table(out).column("intensity").to_numpy(), table.column("intensity").to_numpy())
+
+
+@pytest.mark.parametrize("spec, words", [("{bad", "--spec: not valid JSON"), ("[1, 2]", "--spec: expected a JSON object")])
+def test_bad_reader_spec(cloud, tmp_path, capsys, spec, words):
+    out = tmp_path / "out.las"
+    assert main(["convert", str(cloud), str(out), "--spec", spec]) == 2
+    assert words in capsys.readouterr().err and not out.exists()
+
+
+def test_an_output_that_cannot_be_written_names_it(cloud, tmp_path, capsys):
+    folder = tmp_path / "folder.parquet"
+    folder.mkdir()
+    assert main(["convert", str(cloud), str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"pcss: error: {folder}: the output is a folder, not a file\n", err
