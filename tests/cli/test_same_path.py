@@ -5,23 +5,12 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from pcss import io
 from pcss.cli import main
 
 
-@pytest.fixture()
-def cloud(tmp_path):
-    rng = np.random.default_rng(0)
-    n = 500
-    table = io.make_table({"x": rng.random(n) * 10, "y": rng.random(n) * 10, "z": rng.random(n),
-                           "class": rng.integers(0, 2, n).astype(np.int32)})
-    path = tmp_path / "cloud.parquet"
-    io.write(table, path)
-    return path
 
 
 def _aliases(path):
@@ -53,4 +42,4 @@ def test_predict_refuses_to_write_over_its_model_or_cloud(cloud, tmp_path, capsy
         assert main(["predict", str(model), str(cloud), str(target)]) == 2
         assert "the output is the input" in capsys.readouterr().err
         assert target.read_bytes() == before
-    assert pq.read_table(cloud).num_rows == 500
+    assert pq.read_table(cloud).num_rows == 500   # still the cloud the fixture wrote

@@ -13,15 +13,6 @@ from pcss import io
 from pcss.cli import main
 
 
-@pytest.fixture()
-def cloud(tmp_path):
-    rng = np.random.default_rng(1)
-    n = 400
-    table = io.make_table({"x": rng.random(n) * 10, "y": rng.random(n) * 10, "z": rng.random(n),
-                           "class": rng.integers(0, 2, n).astype(np.int32)})
-    path = tmp_path / "cloud.parquet"
-    io.write(table, path)
-    return path
 
 
 @pytest.mark.parametrize("options, words", [
