@@ -56,3 +56,30 @@ def test_an_output_that_cannot_be_written_names_it(cloud, tmp_path, capsys):
     assert main(["convert", str(cloud), str(folder)]) == 2
     err = capsys.readouterr().err
     assert err == f"pcss: error: {folder}: the output is a folder, not a file\n", err
+
+
+def test_rank_names_a_text_column_and_a_column_undefined_everywhere(tmp_path, capsys):
+    import pyarrow as pa
+
+    n = 300
+    rng = np.random.default_rng(0)
+    path = tmp_path / "f.parquet"
+    pq.write_table(pa.table({"a": rng.random(n), "s": pa.array(["x"] * n), "empty": np.full(n, np.nan),
+                             "class": rng.integers(0, 2, n)}), path)
+    out = tmp_path / "s.json"
+    assert main(["rank", str(path), "--label", "class", "--method", "ig", "--features", "a,s", "--out", str(out)]) == 2
+    assert f"{path}: feature column 's' is not numeric" in capsys.readouterr().err
+    assert main(["rank", str(path), "--label", "class", "--method", "ig", "--features", "a,empty",
+                 "--out", str(out)]) == 2
+    assert "column(s) ['empty'] are undefined (NaN or infinite) at every point" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("content", [b"\x80\x04\x95" + b"\x00" * 40, b"LASF" + bytes(range(200))])
+def test_a_damaged_or_foreign_model_file_is_named(cloud, tmp_path, capsys, content):
+    model = tmp_path / "model.joblib"
+    model.write_bytes(content)
+    out = tmp_path / "labelled.parquet"
+    assert main(["predict", str(model), str(cloud), str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pcss: error: {model}: not a readable model file") and not out.exists(), err

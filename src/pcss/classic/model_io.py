@@ -69,8 +69,9 @@ def load_model(path: str | Path) -> SavedModel:
     try:
         doc = joblib.load(path)
     except (pickle.UnpicklingError, EOFError, ImportError, AttributeError, IndexError,
-            KeyError, TypeError) as exc:   # what unpickling a damaged or foreign file raises
-        raise ValueError(f"{path}: not a readable model file ({type(exc).__name__}: {exc})") from exc
+            KeyError, TypeError, ValueError) as exc:   # what unpickling a damaged or foreign file raises
+        detail = str(exc)[:120] + ("..." if len(str(exc)) > 120 else "")
+        raise ValueError(f"{path}: not a readable model file ({type(exc).__name__}: {detail})") from exc
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ValueError(f"{path}: not a pcss classic model file")
     if doc.get("format_version", 0) > FORMAT_VERSION:

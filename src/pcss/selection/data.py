@@ -92,14 +92,18 @@ def prepare(features: FeatureInput, classes: Any, columns: Sequence[str] | None 
         col = _column(features, name, source)
         if len(col) != len(y_raw):
             raise CloudFormatError(source, f"feature {name!r} has {len(col)} rows, classes have {len(y_raw)}")
+        if col.dtype.kind not in "biuf":
+            raise CloudFormatError(source, f"feature column {name!r} is not numeric ({col.dtype})")
         X[:, j] = col
     ignored_mask = (y_raw == ignore_class) if ignore_class is not None else np.zeros(len(y_raw), bool)
     undefined_mask = ~np.isfinite(X).all(axis=1) & ~ignored_mask
     keep = ~(ignored_mask | undefined_mask)
     class_ids, y = np.unique(y_raw[keep], return_inverse=True)
     if len(class_ids) < 2:
+        empty = [n for j, n in enumerate(names) if not np.isfinite(X[~ignored_mask, j]).any()]
+        why = f"; column(s) {empty} are undefined (NaN or infinite) at every point" if empty else ""
         raise CloudFormatError(source, f"scoring needs at least two classes among the {int(keep.sum())} "
-                                       f"usable points, found {class_ids.tolist()}")
+                                       f"usable points, found {class_ids.tolist()}{why}")
     prepared = Prepared(X[keep], y.astype(np.int64), names, class_ids,
                         int(undefined_mask.sum()), int(ignored_mask.sum()))
     log.info("scoring %d points (%d undefined, %d ignored left out), %d features, %d classes",
