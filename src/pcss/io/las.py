@@ -99,10 +99,17 @@ def _check_size(path: Path, header: laspy.LasHeader) -> None:
         return
     needed = header.offset_to_point_data + header.point_count * header.point_format.size
     actual = path.stat().st_size
+    held = max(actual - header.offset_to_point_data, 0) // header.point_format.size
     if actual < needed:
-        held = max(actual - header.offset_to_point_data, 0) // header.point_format.size
         raise CloudFormatError(
             path, f"truncated: the header says {header.point_count} points, the file holds {held}")
+    # More whole records than the header counts (and no extended VLRs behind the points, which
+    # LAS 1.4 may put there): reading the header's count would drop the rest without a word.
+    evlrs = getattr(header, "start_of_first_evlr", 0) or 0
+    if held > header.point_count and not evlrs:
+        raise CloudFormatError(
+            path, f"the header says {header.point_count} points but the file holds {held} point "
+                  "records: its header is wrong (rewrite it, e.g. with lasinfo -repair)")
 
 
 def _table(path: Path, header: laspy.LasHeader, points) -> pa.Table:

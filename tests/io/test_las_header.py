@@ -1,4 +1,4 @@
-"""A LAS written from a LAS keeps the source's GeoTIFF key records (34735-34737) byte for byte."""
+"""LAS headers: the GeoTIFF key records survive a LAS to LAS write; a header that undercounts is refused."""
 
 from __future__ import annotations
 
@@ -32,3 +32,22 @@ def test_geotiff_keys_survive_a_las_to_las_write(tmp_path):
     io.write(table, out)
     assert _projection(out) == _projection(src) and set(_projection(src)) == {34735, 34736, 34737}
     assert io.metadata(io.read(out))["unit"] == "foot"
+
+
+def test_a_header_that_undercounts_its_points_is_an_error_not_a_short_read(tmp_path):
+    import struct
+
+    import pytest
+
+    from pcss.errors import CloudFormatError
+
+    las = laspy.LasData(laspy.LasHeader(point_format=1, version="1.2"))
+    las.x, las.y, las.z = np.arange(100.0), np.arange(100.0), np.zeros(100)
+    path = tmp_path / "under.las"
+    las.write(path)
+    assert io.read(path).num_rows == 100
+    with open(path, "r+b") as fh:      # LAS 1.2: the legacy point count, uint32 at byte 107
+        fh.seek(107)
+        fh.write(struct.pack("<I", 90))
+    with pytest.raises(CloudFormatError, match="header says 90 points but the file holds 100"):
+        io.read(path)
