@@ -62,11 +62,12 @@ def leave_out_absent_samples(config: dict) -> tuple[dict, list[str], list[str]]:
     dataset (``datasets``, ``features``, ``classic/experiments``, ``ranking/datasets``), so that
     its jobs are not planned and the rest of the run goes on. Decided from the files alone.
     """
-    samples = [n for n in config["datasets"] if is_sample(load_dataset(n, config["dataset_dirs"]))]
-    absent = [n for n in samples if missing_files(load_dataset(n, config["dataset_dirs"]))]
+    entries = {n: load_dataset(n, config["dataset_dirs"]) for n in config["datasets"]}
+    samples = [n for n, ds in entries.items() if is_sample(ds)]
+    absent = [n for n in samples if missing_files(entries[n])]
     if not absent:
         return config, samples, []
-    messages = [absent_message(load_dataset(n, config["dataset_dirs"])) for n in absent]
+    messages = [absent_message(entries[n]) for n in absent]
     out = dict(config)
     out["datasets"] = {k: v for k, v in config["datasets"].items() if k not in absent}
     out["features"] = {k: v for k, v in config["features"].items() if k not in absent}

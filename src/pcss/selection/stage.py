@@ -166,26 +166,28 @@ def read_core_points(manifests: Sequence[str | Path], columns: Sequence[str], la
     Returns (features, classes, what was read).
     """
     pairs = _pairs(manifests)
-    points = []
-    for feat_path, tile in pairs:
-        tile_points = read_tile_points(feat_path, tile, columns, label=label)
-        points.append((tile_points.table(), tile_points.classes, tile_points.tile_rows))
-    counts = [len(c) for _, c, _ in points]
+    # First the core counts (the tiles' label and core columns only), so that with a sample
+    # each tile's features are read once and only its sampled rows are kept.
+    counts = [len(read_tile_points(feat_path, tile, [], label=label)) for feat_path, tile in pairs]
     total = sum(counts)
-    if max_points is not None and max_points < total:
+    sampled = max_points is not None and max_points < total
+    if sampled:
         picks = np.sort(np.random.default_rng(seed).choice(total, size=max_points, replace=False))
         bounds = np.cumsum([0, *counts])
-        points = [(t.take(pa.array(chosen)), c[chosen], n) for (t, c, n), chosen in
-                  zip(points, (picks[(picks >= lo) & (picks < hi)] - lo
-                               for lo, hi in zip(bounds[:-1], bounds[1:])))]
-    classes = [c for _, c, _ in points]
-    info = {"tiles": len(pairs), "rows": sum(n for _, _, n in points), "core_points": total,
+    tables, classes, rows = [], [], 0
+    for i, (feat_path, tile) in enumerate(pairs):
+        points = read_tile_points(feat_path, tile, columns, label=label)
+        rows += points.tile_rows
+        chosen = picks[(picks >= bounds[i]) & (picks < bounds[i + 1])] - bounds[i] if sampled \
+            else np.arange(len(points))
+        tables.append(points.table().take(pa.array(chosen)))
+        classes.append(points.classes[chosen])
+    info = {"tiles": len(pairs), "rows": rows, "core_points": total,
             "read_points": int(sum(len(c) for c in classes)), "max_points": max_points,
-            "seed": seed if max_points is not None and max_points < total else None,
-            "manifests": [str(m) for m in manifests]}
+            "seed": seed if sampled else None, "manifests": [str(m) for m in manifests]}
     log.info("read %d of %d core points (%d rows with buffer) from %d tiles", info["read_points"], total,
-             info["rows"], len(pairs))
-    return pa.concat_tables([t for t, _, _ in points]), np.concatenate(classes), info
+             rows, len(pairs))
+    return pa.concat_tables(tables), np.concatenate(classes), info
 
 
 def score_feature_sets(manifests: Sequence[str | Path], columns: Sequence[str],
