@@ -31,7 +31,7 @@ def test_feature_table_is_row_aligned_with_its_tile(tile):
         if not name.startswith("neighbours_"):
             assert out.schema.field(name).type == pa.float32(), name
     xyz = np.column_stack([tile.column(c).to_numpy() for c in "xyz"])
-    direct = compute_features(xyz, "r0.5-1", z_offset=50.0)
+    direct = compute_features(xyz, "r0.5-1", offset=(0.0, 0.0, 50.0))
     assert out.column_names == list(direct)
     for name, values in direct.items():
         np.testing.assert_array_equal(out.column(name).to_numpy(), values, err_msg=name)

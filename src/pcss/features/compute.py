@@ -185,9 +185,14 @@ def _query_order(order: np.ndarray, qidx: np.ndarray):
 def _point_feature(name, xyz, qidx, inputs):
     feat = registry.BY_NAME[name]
     if name == "height":
-        return feat.fn(xyz[qidx, 2], inputs["z_offset"])
+        return feat.fn(xyz[qidx, 2], inputs["offset"][2])
     if name == "range":
         return feat.fn(xyz[qidx], inputs["sensor_origin"])
+    if name == "height_above_ground":
+        if inputs["ground"] is None:
+            raise ValueError("feature 'height_above_ground' needs the cloud's ground model "
+                             "(ground=pcss.features.ground.fit_ground(...))")
+        return feat.fn(xyz[qidx] + inputs["offset"], inputs["ground"])
     if name == "intensity":
         if inputs["intensity"] is None:
             raise ValueError("feature 'intensity' needs the intensity values (intensity=...)")
@@ -201,14 +206,16 @@ def _point_feature(name, xyz, qidx, inputs):
 def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
                      query_mask=None, threads: int | None = None, *,
                      sensor_origin=(0.0, 0.0, 0.0), intensity=None,
-                     z_offset: float = 0.0, progress=None) -> dict[str, np.ndarray]:
+                     offset=(0.0, 0.0, 0.0), ground=None,
+                     progress=None) -> dict[str, np.ndarray]:
     """Per-point features of ``xyz`` (N, 3) in the neighbourhood ``spec`` (or its string).
 
     ``features``: registry names (default ``registry.GEOMETRIC``). ``query_mask``: compute
     only for these points (all points still serve as neighbours); the arrays then have one
     value per masked point, in input order. ``threads``: numba threads (default: numba's).
-    ``sensor_origin`` (range, normal_angle) is in the frame of ``xyz``; ``z_offset`` is added
-    to z for ``height``. ``progress``: called with the number of query points finished after
+    ``sensor_origin`` (range, normal_angle) is in the frame of ``xyz``; ``offset`` takes that
+    frame to the original coordinates (its z is added for ``height``); ``ground`` is the
+    cloud's ``GroundModel`` (original coordinates) for ``height_above_ground``. ``progress``: called with the number of query points finished after
     each chunk (e.g. a tqdm bar's ``update``). Returns float32 arrays ``{feature}_{scale}`` /
     ``{feature}``, and int32 ``neighbours_{scale}``, in the order of ``column_names``.
     """
@@ -216,7 +223,8 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
     names = registry.resolve(features)
     xyz = _check_xyz(xyz)
     qidx = _query_indices(query_mask, xyz.shape[0])
-    inputs = {"sensor_origin": sensor_origin, "intensity": intensity, "z_offset": z_offset}
+    inputs = {"sensor_origin": sensor_origin, "intensity": intensity, "ground": ground,
+              "offset": np.asarray(offset, np.float64).reshape(3)}
     out = {n: _point_feature(n, xyz, qidx, inputs) for n in names
            if registry.BY_NAME[n].kind == "point"}
     nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
@@ -233,11 +241,12 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
 
 def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
                   threads: int | None = None, *, query_mask=None,
-                  sensor_origin=(0.0, 0.0, 0.0), progress=None) -> pa.Table:
+                  sensor_origin=(0.0, 0.0, 0.0), ground=None, progress=None) -> pa.Table:
     """The feature table of a canonical cloud tile: row-aligned, float32 features, counts.
 
     Rows follow ``table`` (or ``table.filter(query_mask)`` when a mask is given). ``height`` is
-    z plus the tile's z offset (metadata ``offset``); ``intensity`` comes from its column.
+    z plus the tile's z offset (metadata ``offset``); ``intensity`` comes from its column;
+    ``height_above_ground`` needs the cloud's ``ground`` model.
     The metadata (key ``pcss``) records the neighbourhood, the features and the source.
     """
     from pcss.io import canonical
@@ -249,7 +258,7 @@ def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
     intensity = table.column("intensity").to_numpy() if "intensity" in table.column_names else None
     offset = meta.get("offset") or [0.0, 0.0, 0.0]
     arrays = compute_features(xyz, spec, names, query_mask, threads, sensor_origin=sensor_origin,
-                              intensity=intensity, z_offset=float(offset[2]), progress=progress)
+                              intensity=intensity, offset=offset, ground=ground, progress=progress)
     out = pa.table({k: pa.array(v) for k, v in arrays.items()})
     info = {"neighbourhood": spec.to_dict(), "features": names,
             "columns": list(arrays), "covariance_divisor": "n",

@@ -199,6 +199,10 @@ def range_(xyz: np.ndarray, sensor_origin=(0.0, 0.0, 0.0)) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", d, d)).astype(np.float32)
 
 
+def height_above_ground(xyz: np.ndarray, ground) -> np.ndarray:
+    return ground.height_above(xyz)
+
+
 def intensity(intensity: np.ndarray) -> np.ndarray:
     return np.asarray(intensity).astype(np.float32)
 
@@ -230,7 +234,12 @@ FEATURES: tuple[Feature, ...] = (
             fn=verticality),
     Feature("height", "point", "z + z offset: the point's elevation in the tile's frame and "
             "unit (metres), not normalised to the ground", "Table 2.2 (Z_i)", 1, "m",
-            "Table 2.2; Chapter 3 'height'", inputs=("z", "z_offset"), fn=height),
+            "Table 2.2; Chapter 3 'height'", inputs=("z", "offset"), fn=height),
+    Feature("height_above_ground", "point", "z minus the terrain under the point, from a ground "
+            "model fitted to the whole cloud (pcss.features.ground: progressive morphological "
+            "filter on cell minima)", "Zhang et al. 2003, IEEE TGRS 41(4):872-882", 1, "m",
+            "beyond the thesis: replaces Table 2.2's absolute z in a Chapter 2 variant",
+            inputs=("xyz", "ground"), fn=height_above_ground),
     Feature("roughness", "neighbourhood", "distance from the point to the least-squares plane "
             "of its neighbours, the point itself left out (as CloudCompare; needs 3 others)",
             _CC, 4, "m", "Table 2.2 (no formula)", fn=roughness),
