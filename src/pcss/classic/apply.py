@@ -56,19 +56,21 @@ class CloudPrediction:
 
 
 def model_features(saved, xyz_m: np.ndarray, threads: int | None = None) -> np.ndarray:
-    """The model's feature matrix (float32, n x d, NaN where undefined) for points in metres."""
-    from pcss.features import compute_features
+    """The model's feature matrix (float32, n x d, NaN where undefined) for points in metres
+    (original coordinates). ``height_above_ground`` takes a ground model fitted to this cloud
+    with the settings the model was trained with."""
+    from pcss.features.compute import compute_features, point_features
+    from pcss.features.ground import GroundSettings, fit_ground
 
+    ground = None
+    if "height_above_ground" in saved.features:
+        ground = fit_ground(xyz_m, GroundSettings(**saved.metadata.get("ground", {})))
     columns: dict[str, np.ndarray] = {}
-    specs = list(saved.neighbourhoods) or [None]
-    for spec in specs:
+    for spec in list(saved.neighbourhoods) or [None]:
         if spec is None:   # a model of point features only (height): no neighbourhood at all
-            from pcss.features import registry
-
-            columns.update({n: registry.BY_NAME[n].fn(xyz_m[:, 2], 0.0) for n in saved.features
-                            if n == "height"})
+            columns.update(point_features(xyz_m, saved.features, ground=ground))
             continue
-        columns.update(compute_features(xyz_m, spec, saved.features, threads=threads))
+        columns.update(compute_features(xyz_m, spec, saved.features, threads=threads, ground=ground))
     missing = [c for c in saved.feature_columns if c not in columns]
     if missing:
         raise ValueError(f"the model needs column(s) {missing} that its neighbourhoods "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
@@ -73,12 +74,15 @@ def run_features(args: argparse.Namespace) -> None:
         raise ConfigError(f"--features intensity: {args.input} has no intensity field")
     scale = UNITS_TO_METRES[args.unit]
     xyz = pa.table({c: cloud.column(c) for c in "xyz"}).to_pandas().to_numpy() * scale
+    offset = np.asarray(io.metadata(cloud).get("offset") or [0.0, 0.0, 0.0], np.float64) * scale
+    ground = _ground(xyz + offset) if "height_above_ground" in names else None
     columns: dict = {}
     for spec in specs:
         with tqdm(total=len(xyz), desc=f"features {spec}", unit=" points", unit_scale=True,
                   mininterval=2, disable=None) as bar:   # disable=None: only on a terminal
             columns.update(compute_features(xyz, spec, names, threads=args.threads,
-                                            intensity=intensity, progress=bar.update))
+                                            intensity=intensity, offset=offset, ground=ground,
+                                            progress=bar.update))
     if io.infer_format(args.output) == "parquet":
         from pcss.io.parquet import write_feature_parquet
 
@@ -89,6 +93,13 @@ def run_features(args: argparse.Namespace) -> None:
             cloud = cloud.append_column(name, pa.array(values))
         io.write(cloud, args.output, **_las_options(cloud, args.output))
     print(f"{args.output}: {cloud.num_rows} points, {len(columns)} feature columns")
+
+
+def _ground(xyz: np.ndarray):
+    """The cloud's own ground model, for height_above_ground (default settings)."""
+    from pcss.features.ground import fit_ground
+
+    return fit_ground(xyz)
 
 
 def _las_options(cloud: pa.Table, output: str) -> dict:

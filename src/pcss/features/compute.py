@@ -203,6 +203,18 @@ def _point_feature(name, xyz, qidx, inputs):
     raise AssertionError(f"no inputs wired for point feature {name!r}")
 
 
+def point_features(xyz: np.ndarray, features, query_index=None, *,
+                   sensor_origin=(0.0, 0.0, 0.0), intensity=None, offset=(0.0, 0.0, 0.0),
+                   ground=None) -> dict[str, np.ndarray]:
+    """The point features (no neighbourhood) among ``features``, inputs as in
+    ``compute_features``; ``query_index``: only these points (default all)."""
+    qidx = np.arange(len(xyz)) if query_index is None else query_index
+    inputs = {"sensor_origin": sensor_origin, "intensity": intensity, "ground": ground,
+              "offset": np.asarray(offset, np.float64).reshape(3)}
+    return {n: _point_feature(n, xyz, qidx, inputs) for n in registry.resolve(features)
+            if registry.BY_NAME[n].kind == "point"}
+
+
 def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
                      query_mask=None, threads: int | None = None, *,
                      sensor_origin=(0.0, 0.0, 0.0), intensity=None,
@@ -223,10 +235,8 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
     names = registry.resolve(features)
     xyz = _check_xyz(xyz)
     qidx = _query_indices(query_mask, xyz.shape[0])
-    inputs = {"sensor_origin": sensor_origin, "intensity": intensity, "ground": ground,
-              "offset": np.asarray(offset, np.float64).reshape(3)}
-    out = {n: _point_feature(n, xyz, qidx, inputs) for n in names
-           if registry.BY_NAME[n].kind == "point"}
+    out = point_features(xyz, names, qidx, sensor_origin=sensor_origin, intensity=intensity,
+                         offset=offset, ground=ground)
     nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
     with _threads(threads):
         counts, feats = _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress)
