@@ -16,6 +16,8 @@ from pcss.io.atomic import write_json  # noqa: E402
 
 log = to_log(snakemake)  # noqa: F821
 w = snakemake.wildcards  # noqa: F821
+# max_bytes, max_ratio of the run config; unset ones keep the library's defaults
+limits = snakemake.config.get("extraction") or {}  # noqa: F821
 path = Path(snakemake.input[0])  # noqa: F821
 ds = load_dataset(w.dataset, snakemake.params.dataset_dirs)  # noqa: F821
 item = archive(ds, w.archive)
@@ -23,7 +25,8 @@ dest = ds.root / item.extract_to
 try:
     digest = verify_file(path, item.sha256, item.size, ChecksumLock(path.parent.parent / "checksums.lock"))
     with tqdm(desc=f"extract {item.name}", unit="B", unit_scale=True, mininterval=5) as bar:
-        files = extract(path, dest, anchors=item.anchors, progress=bar.update, marker_dir=ds.root)
+        files = extract(path, dest, anchors=item.anchors, progress=bar.update, marker_dir=ds.root,
+                        **limits)
 except (ArchiveError, DownloadError) as exc:
     message = f"dataset {ds.name}: {exc}"
     log.error("%s", message)

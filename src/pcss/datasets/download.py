@@ -2,16 +2,24 @@
 
 A transfer writes ``<target>.part`` and renames it onto ``<target>`` only after the size and the
 checksum passed, so a failed or partial transfer never leaves a file a later step would take as
-complete; the ``.part`` file is kept after a network failure so the next try resumes it with a
-``Range`` request, and removed after a checksum failure (its bytes are wrong).
+complete; the ``.part`` file is kept after a network failure so the next try resumes it, and
+removed after a checksum failure (its bytes are wrong).
+
+Resume continues only the same object: the first response's strong ETag (else its Last-Modified)
+is kept in ``<target>.part.json`` and sent as ``If-Range``; a 206 is used only when it carries
+that same validator, anything else (a 200, another validator, no validator at all) starts the
+file again from zero. So a server whose file changed between tries never yields a file spliced
+from two versions, even without a published checksum.
 
 Checksums: a sha256 published in the registry (``source.archives[].sha256``) wins; where none is
 published (every thesis dataset, so far) the first successful download records one in the
 dataset's lock file and every later use is verified against it. The lock file is
 ``<datasets_root>/<name>/checksums.lock`` in ``sha256sum`` format (``<hex>  downloads/<archive>``),
 so ``sha256sum -c checksums.lock`` run in that folder checks the archives by hand too; it sits
-outside ``downloads/`` so deleting the (large) archives keeps the record. Copy a recorded line's
-hex into the registry's ``sha256`` to pin it for every machine.
+outside ``downloads/`` so deleting the (large) archives keeps the record. Beside it,
+``checksums.provenance.json`` says per file where the hash came from: sha256, size, URL, ETag,
+Last-Modified and ``verified_against_published`` (false: the hash is only what was received).
+Copy a recorded line's hex into the registry's ``sha256`` to pin it for every machine.
 
 The registry side (which archives, from where, whether a person must fetch them) is here too:
 `archives`, `resolve_url`, `manual_reason`, `fetch_archive`. Nothing here knows Snakemake.
@@ -22,6 +30,8 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import http.client
+import json
+import logging
 import os
 import socket
 import time
@@ -30,13 +40,17 @@ import urllib.parse
 import urllib.request
 from contextlib import contextmanager
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterator, Mapping
 
 from tqdm import tqdm
 
 from pcss.datasets.registry import Dataset
 from pcss.errors import ConfigError, DownloadError
+from pcss.io.atomic import write_json
+
+log = logging.getLogger(__name__)
 
 CHUNK_BYTES = 1 << 20
 # HTTP statuses worth another try (the server may recover); every other error status is final.
@@ -122,10 +136,15 @@ def raw_files(ds: Dataset, split: str) -> list[Path] | None:
 
 
 class ChecksumLock:
-    """sha256 per file, in ``sha256sum`` format, paths relative to the lock file's folder."""
+    """sha256 per file, in ``sha256sum`` format, paths relative to the lock file's folder.
+
+    Each entry's provenance (where the hash came from) is kept in `provenance_path`, a JSON map
+    with the same keys, so the lock itself stays readable by ``sha256sum -c``.
+    """
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        self.provenance_path = self.path.with_name(self.path.stem + ".provenance.json")
 
     def _key(self, file: Path) -> str:
         return os.path.relpath(Path(file).absolute(), self.path.parent.absolute())
@@ -143,15 +162,27 @@ class ChecksumLock:
     def get(self, file: Path) -> str | None:
         return self._entries().get(self._key(file))
 
-    def record(self, file: Path, digest: str) -> None:
+    def provenance(self, file: Path) -> dict | None:
+        return self._provenance().get(self._key(file))
+
+    def _provenance(self) -> dict[str, dict]:
+        try:
+            return json.loads(self.provenance_path.read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def record(self, file: Path, digest: str, provenance: Mapping[str, Any] | None = None) -> None:
         """Add or replace one entry; parallel download jobs are serialised by a folder lock."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        key = self._key(file)
         with _folder_lock(self.path.parent):
-            entries = {**self._entries(), self._key(file): digest}
+            entries = {**self._entries(), key: digest}
             text = "".join(f"{d}  {n}\n" for n, d in sorted(entries.items()))
             tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
             tmp.write_text(text)
             os.replace(tmp, self.path)
+            if provenance is not None:
+                write_json(self.provenance_path, {**self._provenance(), key: dict(provenance)})
 
 
 @contextmanager
@@ -172,6 +203,23 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
+def verification(sha256: str | None) -> str:
+    """How far a file's hash can be trusted, for log lines and error messages."""
+    if sha256:
+        return "verified against the sha256 published in the registry"
+    return "not verified against a published value (none is published): only recorded as received"
+
+
+def provenance_record(path: Path, digest: str, published: bool, url: str | None = None,
+                      validator: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """What the provenance file keeps for one file."""
+    validator = validator or {}
+    return {"sha256": digest, "size": path.stat().st_size, "url": url,
+            "etag": validator.get("etag"), "last_modified": validator.get("last_modified"),
+            "verified_against_published": published,
+            "recorded_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+
+
 def verify_file(path: str | Path, sha256: str | None = None, size: int | None = None,
                 lock: ChecksumLock | None = None) -> str:
     """Check an existing file against the published sha256 (else the lock's), recording it if new."""
@@ -179,7 +227,9 @@ def verify_file(path: str | Path, sha256: str | None = None, size: int | None = 
     recorded = lock.get(path) if lock else None
     actual = _checked(path, sha256 or recorded, size, str(path), _origin(sha256, lock))
     if lock is not None and recorded != actual:
-        lock.record(path, actual)
+        # A file put in place by hand: its origin is unknown, so no URL or validator.
+        lock.record(path, actual, provenance_record(path, actual, bool(sha256)))
+        log.info("%s: sha256 %s recorded in %s, %s", path, actual, lock.path, verification(sha256))
     return actual
 
 
@@ -224,12 +274,16 @@ def fetch(url: str, target: str | Path, *, sha256: str | None = None, size: int 
     except DownloadError:
         if not resumed:
             raise
-        # A resumed file may splice two versions of the source: one clean transfer decides.
+        # A server may reuse a validator for new bytes (or the disk lost some): one clean
+        # transfer decides.
         _transfer(url, part, attempts, backoff_s, timeout_s, progress)
         actual = _verified_part(part, want, size, url, origin)
+    validator = _load_validator(part, url) or {}
     os.replace(part, target)
+    _validator_path(part).unlink(missing_ok=True)
     if lock is not None:
-        lock.record(target, actual)
+        lock.record(target, actual, provenance_record(target, actual, bool(sha256), url, validator))
+    log.info("%s: %d bytes, sha256 %s, %s", url, target.stat().st_size, actual, verification(sha256))
     return actual
 
 
@@ -237,7 +291,7 @@ def _verified_part(part: Path, want: str | None, size: int | None, url: str, ori
     try:
         return _checked(part, want, size, url, origin)
     except DownloadError as exc:
-        part.unlink(missing_ok=True)
+        _discard(part)
         raise DownloadError(f"{exc}; the downloaded file was removed") from None
 
 
@@ -253,22 +307,84 @@ def _transfer(url: str, part: Path, attempts: int, backoff_s: float, timeout_s: 
             problem = str(exc)
             if attempt < attempts:
                 time.sleep(backoff_s * 2 ** (attempt - 1))
-                resumed |= part.is_file() and part.stat().st_size > 0
-    kept = part.is_file() and part.stat().st_size > 0
-    tail = f"; the {part.stat().st_size} bytes received are kept in {part} for the next try" if kept else ""
+                resumed |= _resume_point(url, part)[0] > 0
+    if _resume_point(url, part)[0]:
+        tail = f"; the {part.stat().st_size} bytes received are kept in {part} for the next try"
+    else:  # without a validator the next try starts from zero anyway
+        _discard(part)
+        tail = ""
     raise DownloadError(f"{url}: {problem} (gave up after {attempts} attempts{tail})")
 
 
-def _attempt(url: str, part: Path, timeout_s: float, progress: bool) -> None:
+# ---------------------------------------------------------------------------------------------
+# resume: only the same object, identified by the first response's validator
+
+
+def _validator_path(part: Path) -> Path:
+    return part.with_name(part.name + ".json")
+
+
+def _save_validator(part: Path, url: str, headers: Mapping[str, str]) -> None:
+    """Keep the first response's ETag and Last-Modified beside the part, for a later resume."""
+    write_json(_validator_path(part), {"url": url, "etag": headers.get("ETag"),
+                                       "last_modified": headers.get("Last-Modified")})
+
+
+def _load_validator(part: Path, url: str) -> dict | None:
+    try:
+        saved = json.loads(_validator_path(part).read_text())
+    except (OSError, ValueError):
+        return None
+    return saved if isinstance(saved, dict) and saved.get("url") == url else None
+
+
+def _if_range(validator: Mapping[str, Any]) -> tuple[str, str] | None:
+    """(header, value) that identifies the object; a weak ETag cannot be used with If-Range."""
+    etag = validator.get("etag")
+    if etag and not etag.startswith("W/"):
+        return "ETag", etag
+    if validator.get("last_modified"):
+        return "Last-Modified", validator["last_modified"]
+    return None
+
+
+def _resume_point(url: str, part: Path) -> tuple[int, tuple[str, str] | None]:
+    """(offset, validator) to resume from; (0, None) when the part cannot be tied to the object."""
     offset = part.stat().st_size if part.is_file() else 0
+    validator = _if_range(_load_validator(part, url) or {})
+    return (offset, validator) if offset and validator else (0, None)
+
+
+def _discard(part: Path) -> None:
+    part.unlink(missing_ok=True)
+    _validator_path(part).unlink(missing_ok=True)
+
+
+def _attempt(url: str, part: Path, timeout_s: float, progress: bool) -> None:
+    offset, validator = _resume_point(url, part)
+    with _request(url, offset, validator, timeout_s) as response:
+        outcome = _outcome(response, offset, validator)
+        if outcome in ("whole", "continue"):
+            start = offset if outcome == "continue" else 0
+            if not start:
+                _save_validator(part, url, response.headers)
+            _receive(response, part, start, progress)
+    if outcome == "restart":  # the bytes held belong to another version: start from zero, once
+        _discard(part)
+        _attempt(url, part, timeout_s, progress)
+
+
+def _request(url: str, offset: int, validator: tuple[str, str] | None, timeout_s: float) -> Any:
+    """The response (a 416 to a resume included: it may mean the part is complete)."""
     headers = {"User-Agent": "pcss-download", "Accept-Encoding": "identity"}
     if offset:
         headers["Range"] = f"bytes={offset}-"
+        headers["If-Range"] = validator[1]
     try:
-        response = urllib.request.urlopen(urllib.request.Request(url, headers=headers), timeout=timeout_s)
+        return urllib.request.urlopen(urllib.request.Request(url, headers=headers), timeout=timeout_s)
     except urllib.error.HTTPError as exc:
         if exc.code == 416 and offset:
-            return _range_not_satisfiable(exc, part, offset)
+            return exc
         if exc.code in RETRY_STATUSES:
             raise _Retry(f"HTTP {exc.code} {exc.reason}") from None
         raise DownloadError(f"{url}: HTTP {exc.code} {exc.reason}") from None
@@ -276,29 +392,22 @@ def _attempt(url: str, part: Path, timeout_s: float, progress: bool) -> None:
         raise _Retry(f"cannot connect: {exc.reason}") from None
     except (OSError, http.client.HTTPException) as exc:
         raise _Retry(f"cannot connect: {exc}") from None
-    with response:
-        start = _start_offset(response, offset, part)
-        _receive(response, part, start, progress)
 
 
-def _range_not_satisfiable(exc: urllib.error.HTTPError, part: Path, offset: int) -> None:
-    """416 on a resume: the part is complete if the server's size equals it; else start over."""
-    total = (exc.headers.get("Content-Range") or "").rpartition("/")[2]
-    if total.isdigit() and int(total) == offset:
-        return
-    part.unlink(missing_ok=True)
-    raise _Retry("the partial file does not match the server's file (HTTP 416); restarting")
-
-
-def _start_offset(response: Any, offset: int, part: Path) -> int:
-    """Where the body starts: `offset` for a 206 of our range, 0 when the server sent it whole."""
-    if not offset or getattr(response, "status", None) != 206:
-        return 0
-    first = (response.headers.get("Content-Range") or "").removeprefix("bytes ").split("-")[0]
-    if first.strip() != str(offset):
-        part.unlink(missing_ok=True)
-        raise _Retry(f"the server answered another range ({first!r}, asked {offset}-); restarting")
-    return offset
+def _outcome(response: Any, offset: int, validator: tuple[str, str] | None) -> str:
+    """whole (write from zero), continue (append at offset), complete (416: nothing was missing)
+    or restart (the server's object is not the one the part came from)."""
+    status = getattr(response, "status", None)
+    if not offset or status not in (206, 416):
+        return "whole"  # a 200 to a resume: the server sends the (possibly new) file whole
+    # A server that ignores If-Range still answers a range; its validator tells the versions apart.
+    header, value = validator
+    if response.headers.get(header) != value:
+        return "restart"
+    content_range = (response.headers.get("Content-Range") or "").removeprefix("bytes ")
+    if status == 416:
+        return "complete" if content_range.rpartition("/")[2] == str(offset) else "restart"
+    return "continue" if content_range.split("-")[0].strip() == str(offset) else "restart"
 
 
 def _receive(response: Any, part: Path, start: int, progress: bool) -> None:

@@ -48,6 +48,24 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 60
+  extraction:
+    description: >
+      Limits on what one archive may expand to (pcss.datasets.extract.extract), so that a
+      damaged or malicious archive cannot fill the disk; past them nothing is extracted. Unset
+      keys keep the library's defaults (pcss.datasets.extract.MAX_BYTES, MAX_RATIO).
+    type: object
+    additionalProperties: false
+    properties:
+      max_bytes:
+        description: Most bytes one archive may extract to (default 200 GiB).
+        type: integer
+        minimum: 1
+      max_ratio:
+        description: >
+          Most times its own size one archive may extract to (default 100); not applied below
+          64 MiB of output.
+        type: number
+        minimum: 1
   dataset_dirs:
     description: >
       Folders of your own dataset entries (one <name>.yaml per dataset, schema
