@@ -94,9 +94,13 @@ def _check_features(config: dict, where: str) -> None:
     """Feature specs parse, name datasets of the run, and fit inside the tiles' buffers."""
     if config.get("feature_names") is not None:
         try:
-            registry.resolve(config["feature_names"])
+            names = registry.resolve(config["feature_names"])
         except (KeyError, ValueError) as exc:
             raise ConfigError(f"{where}: feature_names: {exc}") from exc
+        if "height_above_ground" in names:
+            raise ConfigError(f"{where}: feature_names: height_above_ground is not computed per "
+                              "tile (it needs the whole split's ground model): a classic experiment "
+                              "with `height: above_ground` reads it from results/ground/")
     for name, specs in config["features"].items():
         if name not in config["datasets"]:
             raise ConfigError(f"{where}: features/{name}: {name!r} is not among the run's datasets")

@@ -116,3 +116,55 @@ def test_mistakes_stop_at_start_naming_the_key(change, words):
 def test_schema_rejects_unknown_keys(change, key):
     with pytest.raises(ConfigError, match=key):
         _plan(change)
+
+
+def _with_variants(config):
+    config["classic"]["experiments"]["synthetic_als"]["variants"] = {
+        "above_ground": {"height": "above_ground", "supports": [1], "classifiers": ["rf"]},
+        "zscore": {"normalisation": "per_cloud_zscore", "label": "own scaling"},
+    }
+    config["classic"]["experiments"]["synthetic_als"]["ground"] = {"max_window": 20}
+
+
+def test_variants_are_experiments_of_their_own():
+    plan = _plan(_with_variants)
+    hag, z = plan.experiments["synthetic_als+above_ground"], plan.experiments["synthetic_als+zscore"]
+    assert (hag.dataset, hag.setting, hag.setting_label) == ("synthetic_als", "above_ground",
+                                                              "height above ground")
+    assert hag.supports == ("r1",) and hag.classifiers == ("rf",) and hag.uses_ground
+    assert hag.feature_names(None)[9] == "height_above_ground" and "height" not in hag.feature_names(None)
+    assert hag.data_settings(None)["ground"]["max_window"] == 20
+    assert z.setting_label == "own scaling" and z.normalisation == "per_cloud_zscore"
+    assert z.feature_names(None) is None and not z.uses_ground
+    assert ("synthetic_als+above_ground", "r1", "rf") in plan.train_cells()
+    assert plan.ground_cells() == [("synthetic_als", s) for s in ("train", "test_area1", "test_area2")]
+    assert plan.ground_settings("synthetic_als")["max_window"] == 20
+    # importance is the default experiments' only
+    assert {x for x, _ in plan.importance_cells()} == {"autzen", "synthetic_als"}
+
+
+def test_a_variant_that_changes_nothing_is_refused():
+    def same(config):
+        config["classic"]["experiments"]["autzen"]["variants"] = {"copy": {"supports": [1]}}
+    with pytest.raises(ConfigError, match="variants/copy: changes neither"):
+        _plan(same)
+
+
+def test_height_above_ground_is_not_a_per_tile_feature():
+    with pytest.raises(ConfigError, match="feature_names: height_above_ground"):
+        _config(lambda c: c.update(feature_names=["planarity", "height_above_ground"]))
+
+
+def test_variant_report_items():
+    config = _config(_with_variants)
+    plan = ClassicPlan(config, "test config")
+    variants = [e for e in plan.experiments.values() if e.setting]
+    items = chapter2_items([(e.dataset, t) for e in plan.experiments.values() if not e.setting
+                            for t in e.tests], report_sections(config),
+                           settings=[(e.dataset, t, e.setting, e.setting_label)
+                                     for e in variants for t in e.tests])
+    stems = {i.stem: i for i in items}
+    assert stems["table_2_4_synthetic_als_test_area2_above_ground"].thesis == "2.4"
+    assert stems["table_2_4_synthetic_als_test_area2_above_ground"].setting == "above_ground"
+    assert stems["settings_synthetic_als_test_area2"].kind == "settings"
+    assert "points_synthetic_als_test_area1_zscore" in stems

@@ -106,3 +106,20 @@ def test_sections_from_config_are_checked():
         T.check_sections([{"dataset": "x", "table": "2.4", "tabel": 1}])
     with pytest.raises(ConfigError, match="not an OA table"):
         T.check_sections([{"dataset": "x", "table": "2.9"}])
+
+
+def test_settings_table_sets_each_variant_beside_the_default_and_select_keeps_them_apart():
+    def doc(oa, clf, scale, setting=None, label=None):
+        m = _oa_metrics(oa, test_area="test_area2", scale=scale, classifier=clf)
+        if setting:
+            m["run"].update(setting=setting, setting_label=label)
+        return m
+
+    ms = [doc(0.80, "rf", "r1"), doc(0.90, "lda", "r1"), doc(0.82, "rf", "r2"),
+          doc(0.99, "rf", "r1", "above_ground", "height above ground")]
+    df = T.settings_table(ms)
+    assert list(df.index) == [("default", "LDA"), ("default", "RF"), ("height above ground", "RF")]
+    assert df.loc[("height above ground", "RF"), "R1"] == 99.0
+    assert np.isnan(df.loc[("height above ground", "RF"), "R2"])
+    assert len(T.select(ms, "synthetic_als", "test_area2")) == 3
+    assert len(T.select(ms, "synthetic_als", "test_area2", "above_ground")) == 1

@@ -18,7 +18,9 @@ from pcss.results.run import KEYS, run_keys, run_of
 def test_run_keys_are_neutral_and_labels_default_to_ids():
     run = run_keys("range", "segunet3d", "xyz+features", "semanticposs", "test",
                    method_label="SegUNet3D", epochs=3)
-    assert list(run)[:len(KEYS)] == list(KEYS) and run["epochs"] == 3
+    assert list(run)[:7] == list(KEYS[:7]) and run["epochs"] == 3 and "setting" not in run
+    varied = run_keys("classic", "rf", "r1", "autzen", "test", setting="per_cloud")
+    assert list(varied)[:len(KEYS)] == list(KEYS) and varied["setting_label"] == "per_cloud"
     assert run_of({"run": {"stage": "points", "method": "randla", "variant": "T1",
                            "dataset": "toronto3d"}})["variant_label"] == "T1"
     with pytest.raises(ValueError, match=r"run lacks key\(s\) \['stage'"):

@@ -29,6 +29,7 @@ import numpy as np
 from pcss.classic.normalise import CloudStats
 from pcss.errors import ConfigError
 from pcss.features.columns import scale_columns, scale_name
+from pcss.features.ground import GroundModel
 from pcss.features.reader import read_tile_points
 
 CHAPTER2_FEATURES: tuple[str, ...] = (
@@ -68,9 +69,11 @@ class PointSet:
 
 def point_set(features: Iterable, tiles: Iterable, scale: Any,
               feature_names: Sequence[str] | None = None, *, ignore: int = IGNORE,
-              with_xyz: bool = False) -> PointSet:
+              with_xyz: bool = False, ground=None) -> PointSet:
     """Labelled, fully defined core points of one scale from row-aligned (feature table,
-    cloud tile) pairs (``pa.Table`` or Parquet paths), concatenated in tile order."""
+    cloud tile) pairs (``pa.Table`` or Parquet paths), concatenated in tile order.
+    ``ground``: the split's ground model (``GroundModel`` or its file), for
+    ``height_above_ground``."""
     columns = chapter2_columns(scale, feature_names)
     features, tiles = list(features), list(tiles)
     if len(features) != len(tiles) or not tiles:
@@ -79,8 +82,10 @@ def point_set(features: Iterable, tiles: Iterable, scale: Any,
     dropped = {"non_core": 0, "ignored": 0, "undefined_features": 0}
     n_core = 0
     stats = CloudStats.empty(len(columns))
+    if ground is not None and not isinstance(ground, GroundModel):
+        ground = GroundModel.load(ground)
     for f, t in zip(features, tiles):
-        points = read_tile_points(f, t, columns, with_xyz=with_xyz)
+        points = read_tile_points(f, t, columns, with_xyz=with_xyz, ground=ground)
         stats.add(points.values)
         labelled = points.classes != ignore
         defined = np.isfinite(points.values).all(axis=1)
@@ -117,10 +122,12 @@ def sample(points: PointSet, size: int | None, seed: int) -> PointSet:
 
 def training_set(features: Iterable, tiles: Iterable, scale: Any,
                  size: int | None = THESIS_TRAIN_SAMPLE, seed: int = 0,
-                 feature_names: Sequence[str] | None = None, ignore: int = IGNORE) -> PointSet:
+                 feature_names: Sequence[str] | None = None, ignore: int = IGNORE,
+                 ground=None) -> PointSet:
     """The labelled, defined core points of one scale, then a seeded sample of ``size``
     (without replacement; all points if fewer, or if ``size`` is None)."""
-    return sample(point_set(features, tiles, scale, feature_names, ignore=ignore), size, seed)
+    return sample(point_set(features, tiles, scale, feature_names, ignore=ignore, ground=ground),
+                  size, seed)
 
 
 __all__ = ["CHAPTER2_FEATURES", "IGNORE", "THESIS_TRAIN_SAMPLE", "PointSet", "chapter2_columns",

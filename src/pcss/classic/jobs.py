@@ -56,6 +56,11 @@ def classic_run(classifier: str, scale: str, dataset: str | None, split: str | N
                     variant_label=scale[0].upper() + scale[1:], **extra)
 
 
+def _setting(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The comparison setting a model was trained in (none for an experiment's default)."""
+    return {k: meta[k] for k in ("setting", "setting_label") if meta.get(k) is not None}
+
+
 def model_normalisation(saved) -> str:
     """The normalisation mode a model was trained with (``train`` for models without one)."""
     return check_mode((saved.metadata.get("normalisation") or {}).get("mode", DEFAULT_NORMALISATION))
@@ -78,20 +83,23 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
                info_path=None, sample: int | None, seed: int, threads: int = 1,
                feature_names: Sequence[str] | None = None, neighbourhood: str | None = None,
                las_codes: Sequence[int] | None = None, ignore: int = -1,
-               normalisation: str = DEFAULT_NORMALISATION,
+               normalisation: str = DEFAULT_NORMALISATION, ground=None,
+               ground_settings: Mapping[str, Any] | None = None,
                run: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Fit ``classifier`` on the training sample of one support; save model (+ info JSON).
 
     ``normalisation``: ``pcss.classic.normalise`` mode (per-cloud modes scale the sample with
-    the statistics of the whole training split). ``run``: the dataset and what else
-    identifies the cell (``dataset``, ``train_split``, ...).
+    the statistics of the whole training split). ``ground``: the training split's ground
+    model (or its file) for ``height_above_ground``, fitted with ``ground_settings`` (stored,
+    so that ``pcss predict`` fits a new cloud's ground alike). ``run``: the dataset and what
+    else identifies the cell (``dataset``, ``train_split``, ``setting``, ...).
     Returns the info dict. ValueError when no training point has defined features.
     """
     scale = scale_name(scale)
     check_mode(normalisation)
     run = dict(run or {})
     train = training_set(features, tiles, scale, size=sample, seed=seed,
-                         feature_names=feature_names, ignore=ignore)
+                         feature_names=feature_names, ignore=ignore, ground=ground)
     where = f"{run.get('dataset', 'dataset')}/{run.get('train_split', 'train')} at {scale}"
     if len(train) == 0:
         raise ValueError(f"{where}: no labelled core point has defined features (dropped: "
@@ -117,6 +125,8 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
                                 train.columns),
         "estimator": repr(model[-1]),
     }
+    if "height_above_ground" in (feature_names or ()):
+        info["ground"] = dict(ground_settings or {})
     # radius columns say their own neighbourhood (r1.5); a kNN / min-count scale needs its spec
     save_model(model_path, model, train.columns, class_names, metadata=info,
                neighbourhoods=None if scale.startswith("r") else neighbourhood)
@@ -126,13 +136,16 @@ def train_cell(features: Sequence, tiles: Sequence, scale: str, classifier: str,
 
 
 def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str,
-                  metrics_path=None, predictions_path=None, threads: int = 1) -> dict[str, Any]:
+                  metrics_path=None, predictions_path=None, threads: int = 1,
+                  ground=None) -> dict[str, Any]:
     """Score a saved model on one test ``split``; write the metrics JSON and the core-point
-    predictions. Returns the metrics document."""
+    predictions. ``ground``: the test split's own ground model (``height_above_ground``).
+    Returns the metrics document."""
     saved = load_model(model_path)
     meta = saved.metadata
     scale = meta.get("scale") or next((s for _, s in map(split_column, saved.feature_columns) if s), None)
-    test = point_set(features, tiles, scale, saved.features, ignore=meta.get("ignore", -1))
+    test = point_set(features, tiles, scale, saved.features, ignore=meta.get("ignore", -1),
+                     ground=ground)
     if test.columns != saved.feature_columns:
         raise ValueError(f"{model_path}: trained on {saved.feature_columns}, the test tables give "
                          f"{test.columns}")
@@ -142,7 +155,7 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str
     names = saved.class_names
     cm = confusion_matrix(test.y, pred, len(names))
     run = classic_run(meta["classifier"], scale, meta.get("dataset"), split,
-                      train_split=meta.get("train_split"))
+                      train_split=meta.get("train_split"), **_setting(meta))
     dropped = {**test.dropped, **{f"train_{k}": v for k, v in (meta.get("dropped") or {}).items()}}
     labelled = len(test) + test.dropped.get("undefined_features", 0)
     extra = {"train_points": meta.get("train_points"),
@@ -169,17 +182,20 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str
 def importance_cell(model_path, test_sets: Iterable[tuple[Sequence, Sequence]], *,
                     splits: Sequence[str] = (), permutation: bool = True, n_repeats: int = 5,
                     sample_size: int | None = 20_000, seed: int = 0,
-                    threads: int = 1) -> dict[str, Any]:
+                    threads: int = 1, grounds: Sequence | None = None) -> dict[str, Any]:
     """Impurity importance of a saved forest, and permutation importance on the test points of
-    every (features, tiles) test split pooled (``splits`` names them)."""
+    every (features, tiles) test split pooled (``splits`` names them; ``grounds``: their
+    ground models, for ``height_above_ground``)."""
     saved = load_model(model_path)
     meta = saved.metadata
     scale = meta.get("scale")
     X = y = None
     points = 0
     if permutation:
-        sets = [point_set(f, t, scale, saved.features, ignore=meta.get("ignore", -1))
-                for f, t in test_sets]
+        test_sets = list(test_sets)
+        grounds = list(grounds) if grounds is not None else [None] * len(test_sets)
+        sets = [point_set(f, t, scale, saved.features, ignore=meta.get("ignore", -1), ground=g)
+                for (f, t), g in zip(test_sets, grounds)]
         mode = model_normalisation(saved)
         X = np.concatenate([normalise(s.X, mode, s.stats) for s in sets])
         y = np.concatenate([s.y for s in sets])
@@ -189,6 +205,7 @@ def importance_cell(model_path, test_sets: Iterable[tuple[Sequence, Sequence]], 
                              y if points else None, n_repeats=n_repeats, sample_size=sample_size,
                              seed=seed, threads=threads)
     run = classic_run(meta["classifier"], scale, meta.get("dataset"),
-                      train_split=meta.get("train_split"), test_splits=list(splits))
+                      train_split=meta.get("train_split"), test_splits=list(splits),
+                      **_setting(meta))
     features = [split_column(c)[0] for c in saved.feature_columns]
     return importance_document(run, {**body, "features": features, "test_points": points})

@@ -18,7 +18,9 @@ knows no paths and nothing of Snakemake. The section's ``report`` settings are t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+import json
+from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 from pcss.classic.classifiers import ORDER, build_classifier
@@ -29,12 +31,23 @@ from pcss.classic.sizing import job_threads
 from pcss.datasets.registry import load_dataset
 from pcss.errors import ConfigError
 from pcss.features import registry
+from pcss.features.ground import GroundSettings
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.schema import validated
 
+HEIGHTS = {"absolute": "height", "above_ground": "height_above_ground"}
+SETTING_LABELS = {
+    "normalisation": {"train": "train-fitted scaling", "per_cloud_zscore": "per-cloud z-score",
+                      "per_cloud_minmax": "per-cloud min-max"},
+    "height": {"absolute": "absolute z", "above_ground": "height above ground"},
+}
+SEPARATOR = "+"   # experiment id of a variant: <dataset>+<variant>
+
+
 @dataclass(frozen=True)
 class Experiment:
-    """One dataset's part of the grid, defaults applied."""
+    """One dataset's part of the grid, defaults applied; a variant is one more Experiment of
+    the same dataset with its ``setting`` named."""
 
     dataset: str
     train: str
@@ -45,13 +58,44 @@ class Experiment:
     seed: int
     classifiers: tuple[str, ...]
     normalisation: str = DEFAULT_NORMALISATION
+    height: str = "absolute"
+    ground: Mapping[str, float] | None = None
+    setting: str | None = None      # the variant's name; None for the experiment's default
+    setting_label: str | None = None
+
+    @property
+    def name(self) -> str:
+        """The id in result paths: the dataset, or <dataset>+<variant>."""
+        return self.dataset if self.setting is None else f"{self.dataset}{SEPARATOR}{self.setting}"
+
+    @property
+    def uses_ground(self) -> bool:
+        return self.height == "above_ground"
+
+    def feature_names(self, configured) -> list[str] | None:
+        """The feature list of this experiment: the configured one (None: Table 2.2's), with
+        height_above_ground in place of height when ``height`` says so."""
+        if not self.uses_ground:
+            return None if configured is None else list(configured)
+        names = list(configured or CHAPTER2_FEATURES)
+        return [HEIGHTS[self.height] if n == "height" else n for n in names]
 
     def data_settings(self, feature_names) -> dict[str, Any]:
         """What a training job's result depends on besides its classifier's parameters."""
+        names = self.feature_names(feature_names)
         return {"train_split": self.train, "neighbourhood": self.neighbourhood,
-                "sample": self.sample, "seed": self.seed,
-                "feature_names": None if feature_names is None else list(feature_names),
-                "normalisation": self.normalisation}
+                "sample": self.sample, "seed": self.seed, "feature_names": names,
+                "normalisation": self.normalisation, "height": self.height,
+                "ground": dict(self.ground or {}) if self.uses_ground else None,
+                "setting": self.setting, "setting_label": self.setting_label}
+
+
+def setting_label(overrides: Mapping[str, Any]) -> str:
+    """How tables print a variant: its label, else what it changes."""
+    if overrides.get("label"):
+        return str(overrides["label"])
+    parts = [SETTING_LABELS[k][overrides[k]] for k in SETTING_LABELS if k in overrides]
+    return ", ".join(parts) or "variant"
 
 
 def _scales(spec: str) -> list[str]:
@@ -92,49 +136,75 @@ class ClassicPlan:
         self._check_computed(config)
         self.experiments: dict[str, Experiment] = {}
         for name, exp in (section.get("experiments") or {}).items():
-            key = f"{where}: classic/experiments/{name}"
-            if name not in config.get("datasets", {}):
-                raise ConfigError(f"{key}: {name!r} is not among the run's datasets "
-                                  f"({sorted(config.get('datasets', {}))})")
-            splits = _run_splits(config, name)
-            for split in [exp["train"], *exp["test"]]:
-                if split not in splits:
-                    raise ConfigError(f"{key}: split {split!r} is not converted by this run "
-                                      f"(its splits: {splits})")
-            if exp["train"] in exp["test"]:
-                raise ConfigError(f"{key}: the train split {exp['train']!r} is also a test split")
-            specs = (config.get("features") or {}).get(name) or []
-            if exp["neighbourhood"] not in specs:
-                raise ConfigError(f"{key}/neighbourhood: {exp['neighbourhood']!r} is not among "
-                                  f"features/{name} ({specs}): add it there so that its feature "
-                                  "tables are computed")
-            scales = _scales(exp["neighbourhood"])
-            if exp.get("supports"):
-                try:
-                    supports = [scale_name(s) for s in exp["supports"]]
-                except ConfigError as exc:
-                    raise ConfigError(f"{key}/supports: {exc}") from None
-                missing = [s for s in supports if s not in scales]
-                if missing:
-                    raise ConfigError(f"{key}/supports: {missing} are not scales of "
-                                      f"{exp['neighbourhood']} ({scales})")
-            else:
-                supports = scales
-            chosen = list(exp.get("classifiers") or self.classifiers)
-            unknown = [c for c in chosen if c not in self.classifiers]
-            if unknown:
-                raise ConfigError(f"{key}/classifiers: {unknown} are not configured under "
-                                  f"classic/classifiers ({list(self.classifiers)})")
-            self.experiments[name] = Experiment(
-                dataset=name, train=exp["train"], tests=tuple(exp["test"]),
-                neighbourhood=exp["neighbourhood"], supports=tuple(supports),
-                sample=exp.get("sample", THESIS_TRAIN_SAMPLE),
-                seed=int(exp.get("seed", config.get("seed", 0))),
-                classifiers=tuple(c for c in self.classifiers if c in chosen),
-                normalisation=exp.get("normalisation", DEFAULT_NORMALISATION))
+            base = self._experiment(name, exp, config, f"{where}: classic/experiments/{name}")
+            self.experiments[base.name] = base
+            for variant, overrides in (exp.get("variants") or {}).items():
+                key = f"{where}: classic/experiments/{name}/variants/{variant}"
+                merged = {**exp, **{k: v for k, v in overrides.items() if k != "label"}}
+                e = self._experiment(name, merged, config, key)
+                e = dataclasses.replace(e, setting=variant, setting_label=setting_label(overrides))
+                if (e.normalisation, e.height) == (base.normalisation, base.height):
+                    raise ConfigError(f"{key}: changes neither normalisation nor height")
+                self.experiments[e.name] = e
+        for e in self.experiments.values():
+            if e.uses_ground and "height_above_ground" not in e.feature_names(self.feature_names):
+                raise ConfigError(f"{where}: classic/experiments/{e.name}: height above_ground "
+                                  "replaces height, which classic/feature_names lacks")
         self.importance = dict(section.get("importance") or {})
         self.importance.setdefault("classifier", "rf")
         self.report = dict(section.get("report") or {})
+
+    def _experiment(self, name: str, exp: Mapping[str, Any], config: Mapping[str, Any],
+                    key: str) -> Experiment:
+        """One experiment of the grid, checked against the run (messages name ``key``)."""
+        if name not in config.get("datasets", {}):
+            raise ConfigError(f"{key}: {name!r} is not among the run's datasets "
+                              f"({sorted(config.get('datasets', {}))})")
+        splits = _run_splits(config, name)
+        for split in [exp["train"], *exp["test"]]:
+            if split not in splits:
+                raise ConfigError(f"{key}: split {split!r} is not converted by this run "
+                                  f"(its splits: {splits})")
+        if exp["train"] in exp["test"]:
+            raise ConfigError(f"{key}: the train split {exp['train']!r} is also a test split")
+        specs = (config.get("features") or {}).get(name) or []
+        if exp["neighbourhood"] not in specs:
+            raise ConfigError(f"{key}/neighbourhood: {exp['neighbourhood']!r} is not among "
+                              f"features/{name} ({specs}): add it there so that its feature "
+                              "tables are computed")
+        scales = _scales(exp["neighbourhood"])
+        if exp.get("supports"):
+            try:
+                supports = [scale_name(s) for s in exp["supports"]]
+            except ConfigError as exc:
+                raise ConfigError(f"{key}/supports: {exc}") from None
+            missing = [s for s in supports if s not in scales]
+            if missing:
+                raise ConfigError(f"{key}/supports: {missing} are not scales of "
+                                  f"{exp['neighbourhood']} ({scales})")
+        else:
+            supports = scales
+        chosen = list(exp.get("classifiers") or self.classifiers)
+        unknown = [c for c in chosen if c not in self.classifiers]
+        if unknown:
+            raise ConfigError(f"{key}/classifiers: {unknown} are not configured under "
+                              f"classic/classifiers ({list(self.classifiers)})")
+        return Experiment(
+            dataset=name, train=exp["train"], tests=tuple(exp["test"]),
+            neighbourhood=exp["neighbourhood"], supports=tuple(supports),
+            sample=exp.get("sample", THESIS_TRAIN_SAMPLE),
+            seed=int(exp.get("seed", config.get("seed", 0))),
+            classifiers=tuple(c for c in self.classifiers if c in chosen),
+            normalisation=exp.get("normalisation", DEFAULT_NORMALISATION),
+            height=exp.get("height", "absolute"), ground=self._ground(exp, key))
+
+    def _ground(self, exp: Mapping[str, Any], key: str) -> dict[str, float] | None:
+        if exp.get("height", "absolute") != "above_ground":
+            return None
+        try:
+            return asdict(GroundSettings(**(exp.get("ground") or {})))
+        except ConfigError as exc:
+            raise ConfigError(f"{key}: {exc}") from None
 
     # ------------------------------------------------------------------ checks
 
@@ -144,8 +214,10 @@ class ClassicPlan:
             return
         computed = set(registry.resolve(run_names))
         wanted = registry.resolve(list(self.feature_names or CHAPTER2_FEATURES))
-        # height (z) is read from the tiles when a feature table lacks it; nothing else is
-        missing = [n for n in wanted if n not in computed and n != "height"]
+        # height (z) and height_above_ground are read from the tiles (and the split's ground
+        # model) when a feature table lacks them; nothing else is
+        missing = [n for n in wanted if n not in computed
+                   and n not in ("height", "height_above_ground")]
         if missing:
             raise ConfigError(f"{self.where}: classic/feature_names: {missing} are not computed "
                               f"by this run (feature_names: {run_names})")
@@ -157,7 +229,8 @@ class ClassicPlan:
         if dataset not in self._class_info:
             ds = load_dataset(dataset, self.dataset_dirs)
             cmap = ds.class_map(self.class_maps.get(dataset))
-            self._class_info[dataset] = {"class_map": cmap.name, "names": list(cmap.names),
+            self._class_info[dataset] = {"dataset": dataset, "class_map": cmap.name,
+                                         "names": list(cmap.names),
                                          "ignore": cmap.ignore, "las_codes": las_codes(ds, cmap)}
         return dict(self._class_info[dataset])
 
@@ -171,22 +244,37 @@ class ClassicPlan:
         return dict(self.classifiers[classifier])
 
     def train_cells(self) -> list[tuple[str, str, str]]:
-        """(dataset, support, classifier) of every model."""
-        return [(e.dataset, s, c) for e in self.experiments.values()
+        """(experiment, support, classifier) of every model."""
+        return [(e.name, s, c) for e in self.experiments.values()
                 for s in e.supports for c in e.classifiers]
 
     def evaluate_cells(self) -> list[tuple[str, str, str, str]]:
-        """(dataset, test split, support, classifier) of every metrics document."""
-        return [(e.dataset, t, s, c) for e in self.experiments.values()
+        """(experiment, test split, support, classifier) of every metrics document."""
+        return [(e.name, t, s, c) for e in self.experiments.values()
                 for t in e.tests for s in e.supports for c in e.classifiers]
 
     def importance_cells(self) -> list[tuple[str, str]]:
-        """(dataset, support) for the experiments that train the importance classifier."""
+        """(experiment, support) for the default experiments that train the importance
+        classifier (variants are compared by their accuracy only)."""
         clf = self.importance["classifier"]
-        return [(e.dataset, s) for e in self.experiments.values() if clf in e.classifiers
-                for s in e.supports]
+        return [(e.name, s) for e in self.experiments.values()
+                if clf in e.classifiers and e.setting is None for s in e.supports]
 
-    def area_cells(self, dataset: str, area: str) -> list[tuple[str, str]]:
-        """(support, classifier) of one test area."""
-        e = self.experiments[dataset]
+    def ground_cells(self) -> list[tuple[str, str]]:
+        """(dataset, split) of every ground model an experiment needs."""
+        return list(dict.fromkeys((e.dataset, split) for e in self.experiments.values()
+                                  if e.uses_ground for split in (e.train, *e.tests)))
+
+    def ground_settings(self, dataset: str) -> dict[str, float]:
+        """The ground settings of a dataset's splits (one per dataset: its experiments agree)."""
+        found = {json.dumps(e.ground, sort_keys=True) for e in self.experiments.values()
+                 if e.dataset == dataset and e.uses_ground}
+        if len(found) != 1:
+            raise ConfigError(f"{self.where}: classic/experiments/{dataset}: "
+                              f"{'no' if not found else 'differing'} ground settings")
+        return json.loads(found.pop())
+
+    def area_cells(self, experiment: str, area: str) -> list[tuple[str, str]]:
+        """(support, classifier) of one test area of an experiment."""
+        e = self.experiments[experiment]
         return [(s, c) for s in e.supports for c in e.classifiers]

@@ -7,7 +7,8 @@ points and have no features of their own), in tile order. Every problem is a Clo
 naming the file: unreadable Parquet, a missing column, tables of different lengths.
 
 ``height`` (z plus the tile's z offset) is taken from the tile when a feature table lacks it,
-so that tables computed without it still serve models that use it.
+so that tables computed without it still serve models that use it; so is
+``height_above_ground`` when the cloud's ground model (``pcss.features.ground``) is given.
 """
 
 from __future__ import annotations
@@ -66,10 +67,17 @@ def _height(tile: pa.Table) -> np.ndarray:
     return (tile.column("z").to_numpy() + float(offset)).astype(np.float32)
 
 
+def _height_above_ground(tile: pa.Table, ground) -> np.ndarray:
+    offset = np.asarray(canonical.metadata(tile).get("offset") or [0.0, 0.0, 0.0], np.float64)
+    xyz = np.column_stack([tile.column(c).to_numpy() for c in "xyz"]) + offset
+    return ground.height_above(xyz)
+
+
 def read_tile_points(features: Source, tile: Source, columns: Sequence[str], *,
-                     label: str = "class", with_xyz: bool = False) -> TilePoints:
+                     label: str = "class", with_xyz: bool = False, ground=None) -> TilePoints:
     """The core points of ``tile`` with the ``columns`` of its feature table ``features``
-    (Parquet paths or tables) and the tile's ``label`` column."""
+    (Parquet paths or tables) and the tile's ``label`` column; ``ground``: the cloud's
+    ``GroundModel``, for a ``height_above_ground`` column the table lacks."""
     columns = list(columns)
     tab = _read(tile, ["x", "y", "z", label, "core"], "cloud tile")
     ftab = _read(features, columns, "feature table")
@@ -85,6 +93,8 @@ def read_tile_points(features: Source, tile: Source, columns: Sequence[str], *,
             values[:, j] = ftab.column(col).to_numpy(zero_copy_only=False)[rows]
         elif col == "height":
             values[:, j] = _height(tab)[rows]
+        elif col == "height_above_ground" and ground is not None:
+            values[:, j] = _height_above_ground(tab, ground)[rows]
         else:
             raise CloudFormatError(_name(features), f"feature table has no column {col!r} "
                                                     f"(has {ftab.column_names[:8]}...)")

@@ -28,7 +28,7 @@ from pcss.results.run import run_of
 PRF_FIGURE = {"2.3": "2.12", "2.4": "2.13", "2.5": "2.14", "2.6": "2.15"}
 TOPDOWN_FIGURE = {"2.3": "2.6", "2.4": "2.7-2.8", "2.5": "2.9", "2.6": "2.10-2.11"}
 IMPORTANCE_FIGURE = "2.16"
-TABLE_KINDS = ("oa", "f1", "times", "points")
+TABLE_KINDS = ("oa", "f1", "times", "points", "settings")
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,7 @@ class ReportItem:
     thesis: str | None = None           # the thesis's table / figure number, if any
     section: Mapping[str, Any] | None = None
     variant: str | None = None          # importance: impurity | permutation
+    setting: str | None = None          # a comparison setting of the experiment (None: default)
 
 
 def _num(thesis_id: str) -> str:
@@ -51,7 +52,8 @@ def _num(thesis_id: str) -> str:
 
 def chapter2_items(areas: Sequence[tuple[str, str]], sections: Sequence[Mapping[str, Any]], *,
                    importance_datasets: Sequence[str] = (), importance_method: str = "rf",
-                   permutation: bool = True) -> list[ReportItem]:
+                   permutation: bool = True,
+                   settings: Sequence[tuple[str, str, str, str]] = ()) -> list[ReportItem]:
     """Tables 2.3-2.9 and Figures 2.6-2.16 of a grid, as stems and titles.
 
     ``areas``: every (dataset, test split) that is scored; ``sections``: the report sections
@@ -67,6 +69,11 @@ def chapter2_items(areas: Sequence[tuple[str, str]], sections: Sequence[Mapping[
     those dropped (features undefined; test area and training split), so that the drop the
     thesis made silently is in the report. Per dataset with importance: ``figure_2_16_<dataset>`` (impurity) and
     ``figure_2_16_<dataset>_permutation``. Table 2.9 (``table_2_9``) when any area is matched.
+
+    ``settings``: (dataset, test split, setting, label) of each comparison variant: its OA
+    table in the area's thesis layout with the thesis values beside (``..._<setting>``), its
+    points table, and per area with variants ``settings_<dataset>_<area>``: default and
+    variants side by side.
     """
     items: list[ReportItem] = []
     matched = False
@@ -110,6 +117,7 @@ def chapter2_items(areas: Sequence[tuple[str, str]], sections: Sequence[Mapping[
         items.append(ReportItem(f"figure_{_num(top)}_{tag}", "topdown",
                                 f"Figure {top} layout{demo}: ground truth, best and worst "
                                 f"prediction, {where}", dataset, area, top, sec))
+    items += _setting_items(settings, sections)
     for dataset in dict.fromkeys(importance_datasets):
         clf = importance_method.upper()
         items.append(ReportItem(f"figure_2_16_{dataset}", "importance",
@@ -127,14 +135,44 @@ def chapter2_items(areas: Sequence[tuple[str, str]], sections: Sequence[Mapping[
     return items
 
 
+def _setting_items(settings, sections) -> list[ReportItem]:
+    items, compared = [], {}
+    for dataset, area, setting, label in settings:
+        tag, where = f"{dataset}_{area}_{setting}", f"{dataset} {area}, {label}"
+        sec = section_for({"dataset": dataset, "split": area}, sections)
+        items.append(ReportItem(f"points_{tag}", "points", "Points per support: evaluated, and "
+                                f"dropped because their features are undefined, {where}",
+                                dataset, area, None, sec, setting=setting))
+        if sec is None:
+            items.append(ReportItem(f"oa_{tag}", "oa", f"Overall accuracy (%), {where}",
+                                    dataset, area, setting=setting))
+        else:
+            spec = TABLES[sec["table"]]
+            items.append(ReportItem(f"table_{_num(spec.id)}_{tag}", "oa",
+                                    f"Table {spec.id} layout, {label}: overall accuracy (%), "
+                                    f"{dataset} {area}", dataset, area, spec.id, sec,
+                                    setting=setting))
+        compared.setdefault((dataset, area), []).append(label)
+    for (dataset, area), labels in compared.items():
+        items.append(ReportItem(f"settings_{dataset}_{area}", "settings",
+                                f"Overall accuracy (%) per setting, {dataset} {area}: default "
+                                f"against {', '.join(labels)}", dataset, area))
+    return items
+
+
 def item_table(item: ReportItem, metrics: Sequence[Mapping[str, Any]],
                sections: Sequence[Mapping[str, Any]] | None = None,
                reference_dir=None) -> tuple[str, pd.DataFrame]:
     """``(title, DataFrame)`` of a table item from the metrics documents it reads."""
     ref_dir = tables.REFERENCE_DIR if reference_dir is None else reference_dir
-    if item.kind == "times":
-        return item.title, tables.times_table(metrics, sections, tables.load_reference("2.9", ref_dir))
-    group = tables.select(metrics, item.dataset, item.area)
+    if item.kind == "times":   # the thesis's settings only: variants are compared elsewhere
+        default = [m for m in metrics if run_of(m).get("setting") is None]
+        return item.title, tables.times_table(default, sections, tables.load_reference("2.9", ref_dir))
+    if item.kind == "settings":
+        group = [m for m in metrics if tables.select([m], item.dataset, item.area,
+                                                      run_of(m).get("setting"))]
+        return item.title, tables.settings_table(group)
+    group = tables.select(metrics, item.dataset, item.area, item.setting)
     if not group:
         raise ValueError(f"{item.stem}: no metrics of {item.dataset} {item.area} among the inputs")
     if item.kind == "oa":

@@ -132,14 +132,36 @@ def _labels(metrics: Iterable[Mapping[str, Any]], table_kind: str = "oa") -> dic
 
 
 def select(metrics: Iterable[Mapping[str, Any]], dataset: str,
-           test_area: str | None = None) -> list[Mapping[str, Any]]:
-    """The metrics of one dataset (and test split, when given)."""
+           test_area: str | None = None, setting: str | None = None) -> list[Mapping[str, Any]]:
+    """The metrics of one dataset (and test split, when given) in one setting (None: the
+    experiment's default, not its comparison variants)."""
     out = []
     for m in metrics:
         run = _run(m)
-        if run["dataset"] == dataset and (test_area is None or run.get("split") == test_area):
+        if (run["dataset"] == dataset and (test_area is None or run.get("split") == test_area)
+                and run.get("setting") == setting):
             out.append(m)
     return out
+
+
+def settings_table(metrics: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
+    """OA (%) of one test area per (setting, classifier) and support: the default setting and
+    its comparison variants side by side (cells a variant did not run are NaN)."""
+    runs: dict[tuple[str, str], dict[str, float]] = {}
+    order: dict[str, int] = {}
+    for m in metrics:
+        run = _run(m)
+        label = run.get("setting_label") or "default"
+        order.setdefault(label, 0 if run.get("setting") is None else len(order) + 1)
+        runs.setdefault((label, run["method"]), {})[run["variant_label"]] = _pct(m.get("overall_accuracy"))
+    labels = _labels(metrics)
+    rows = sorted(runs, key=lambda k: (order[k[0]], method_key(k[1])))
+    supports = sorted({s for cells in runs.values() for s in cells}, key=support_key)
+    df = pd.DataFrame([[runs[r].get(s, np.nan) for s in supports] for r in rows],
+                      index=pd.MultiIndex.from_tuples([(a, labels[b]) for a, b in rows],
+                                                      names=["setting", "classifier"]),
+                      columns=pd.Index(supports, name="support"))
+    return df.astype(float).round(2)
 
 
 def _pct(value: Any) -> float:

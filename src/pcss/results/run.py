@@ -10,6 +10,8 @@ variant    the setting the method ran at (support, subset, bands)       ``r1.5``
 variant_label how tables print the variant                              ``R1.5``
 dataset    registry name                                                ``autzen``
 split      the split it was scored on (absent for training documents)  ``test``
+setting    a comparison setting of the experiment (absent: its default) ``per_cloud``
+setting_label how tables print the setting                              ``per-cloud z-score``
 ========== =========================================================== ====================
 
 Stages may add their own keys beside these (``train_split``, ``neighbourhood``, ...); the report
@@ -20,18 +22,23 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-KEYS = ("stage", "method", "method_label", "variant", "variant_label", "dataset", "split")
+KEYS = ("stage", "method", "method_label", "variant", "variant_label", "dataset", "split",
+        "setting", "setting_label")
 REQUIRED = ("stage", "method", "variant", "dataset")
 
 
 def run_keys(stage: str, method: str, variant: str, dataset: str, split: str | None = None, *,
              method_label: str | None = None, variant_label: str | None = None,
+             setting: str | None = None, setting_label: str | None = None,
              **extra: Any) -> dict[str, Any]:
     """The ``run`` object of a result document (labels default to the ids)."""
     run = {"stage": stage, "method": method, "method_label": method_label or method,
            "variant": variant, "variant_label": variant_label or variant, "dataset": dataset}
     if split is not None:
         run["split"] = split
+    if setting is not None:
+        run["setting"] = setting
+        run["setting_label"] = setting_label or setting
     return {**run, **extra}
 
 

@@ -103,6 +103,25 @@ properties:
             own mean and standard deviation / minimum and maximum; a cloud = the whole split,
             or the file pcss predict labels). Default train.
           enum: [train, per_cloud_zscore, per_cloud_minmax]
+        height:
+          description: >
+            Which height the feature space holds (beyond the thesis): absolute (Table 2.2's z,
+            the thesis's) or above_ground (height_above_ground: z minus the terrain of a ground
+            model fitted to each split, pcss.features.ground). Default absolute.
+          enum: [absolute, above_ground]
+        ground:
+          description: >
+            Ground model settings of this dataset's splits (pcss.features.ground.GroundSettings,
+            metres): cell (1), max_window (33: must exceed the widest building whose roof has no
+            ground beneath it in the data), slope (0.2), dh0 (0.25), dh_max (2.5).
+          type: object
+          additionalProperties: false
+          properties:
+            cell: {type: number, exclusiveMinimum: 0}
+            max_window: {type: number, exclusiveMinimum: 0}
+            slope: {type: number, exclusiveMinimum: 0}
+            dh0: {type: number, exclusiveMinimum: 0}
+            dh_max: {type: number, exclusiveMinimum: 0}
         seed:
           description: Seed of the sample and of the classifiers' random_state (default the run's `seed`).
           type: integer
@@ -113,6 +132,36 @@ properties:
           items: {enum: [lda, rf, gnb, lr, mlp, dt, svm, knn]}
           minItems: 1
           uniqueItems: true
+        variants:
+          description: >
+            Comparison settings of the same experiment, by name ([a-z0-9_]+): each overrides
+            the experiment's normalisation and/or height (and may narrow its supports and
+            classifiers, or change its sample) and is trained, evaluated and reported beside
+            the default (its results under <dataset>+<name>/, its tables with the thesis values
+            beside). label: how tables print it (default from the overrides).
+          type: object
+          propertyNames: {pattern: "^[a-z0-9_]+$"}
+          additionalProperties:
+            type: object
+            additionalProperties: false
+            minProperties: 1
+            properties:
+              label: {type: string}
+              normalisation: {enum: [train, per_cloud_zscore, per_cloud_minmax]}
+              height: {enum: [absolute, above_ground]}
+              supports:
+                type: array
+                items: {$ref: "#/$defs/support"}
+                minItems: 1
+                uniqueItems: true
+              classifiers:
+                type: array
+                items: {enum: [lda, rf, gnb, lr, mlp, dt, svm, knn]}
+                minItems: 1
+                uniqueItems: true
+              sample:
+                type: [integer, "null"]
+                minimum: 1
   importance:
     description: >
       Feature importance per (dataset, support) of one tree classifier's models (thesis Figure

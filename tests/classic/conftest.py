@@ -1,0 +1,35 @@
+"""A small synthetic ALS scene (train and test_area1) with r1.5 features, shared by the tests of
+the per-cloud modes and the height above ground."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from pcss.classic.data import CHAPTER2_FEATURES
+from pcss.datasets.registry import load_dataset
+from pcss.io import read
+
+
+@pytest.fixture(scope="session")
+def als_scene(tmp_path_factory):
+    """(folder, class names, train, test_area1), each area (cloud, r1.5 features, tile, xyz)."""
+    from pcss.datasets import synthetic
+    from pcss.features import compute_features
+
+    out = tmp_path_factory.mktemp("scene")
+    synthetic.generate_als(synthetic.AlsConfig(length=120.0, width=60.0, density=8.0), 3, out)
+    cmap = load_dataset("synthetic_als").class_map()
+    lookup, low = cmap.lookup()
+
+    def area(name):
+        cloud = read(out / f"{name}.las")
+        xyz = np.column_stack([cloud.column(c).to_numpy() for c in "xyz"])
+        label = cloud.column("label").to_numpy().astype(np.int64) - low
+        cls = np.where((label >= 0) & (label < len(lookup)), lookup[np.clip(label, 0, len(lookup) - 1)], -1)
+        features = pa.table(compute_features(xyz, "r1.5", list(CHAPTER2_FEATURES), threads=2))
+        tile = pa.table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "class": cls.astype(np.int32)})
+        return cloud, features, tile, xyz
+
+    return out, list(cmap.names), area("train"), area("test_area1")
