@@ -151,14 +151,14 @@ keep = np.isfinite(X).all(axis=1) & np.isin(labels, codes)
 y = np.searchsorted(codes, labels[keep])
 model = build_classifier("rf", {"n_estimators": 10}, threads=2, seed=0)
 fit_model(model, X[keep], y, threads=2)
-save_model("model.joblib", model, columns, ["ground", "vegetation", "building"],
+save_model("model.pcssmodel", model, columns, ["ground", "vegetation", "building"],
            metadata={"las_codes": codes}, neighbourhoods="r1")
-print(f"model.joblib: rf on {int(keep.sum())} points x {len(columns)} features")
+print(f"model.pcssmodel: rf on {int(keep.sum())} points x {len(columns)} features")
 ' "$ROOT"
-[ -s model.joblib ] || fail "the training snippet wrote no model.joblib"
+[ -s model.pcssmodel ] || fail "the training snippet wrote no model.pcssmodel"
 echo "train (library): ok ($(tail -n 1 "$LOGS/train.log"), $(since "$t")s)"
 
-t=$(now); step predict "$PCSS" predict model.joblib "$SAMPLE" labelled.laz --unit foot
+t=$(now); step predict "$PCSS" predict model.pcssmodel "$SAMPLE" labelled.laz --unit foot
 [ -s labelled.laz ] || fail "pcss predict wrote no labelled.laz"
 echo "pcss predict: ok ($(tail -n 1 "$LOGS/predict.log"), $(since "$t")s)"
 

@@ -75,7 +75,7 @@ def test_save_load_round_trip_predicts_identically(name, blobs, tmp_path):
     model = build_classifier(name, {"rf": {"n_estimators": 10}}.get(name), seed=0)
     fit_model(model, X[:300], y[:300])
     columns = ["planarity_r1", "linearity_r1", "verticality_r1.5", "height", "roughness_r3"]
-    path = save_model(tmp_path / "model.joblib", model, columns, ["building", "vegetation", "ground"],
+    path = save_model(tmp_path / "model.pcssmodel", model, columns, ["building", "vegetation", "ground"],
                       {"dataset": "blobs", "seed": 0})
     saved = load_model(path)
     assert saved.feature_columns == columns
@@ -91,11 +91,11 @@ def test_save_model_checks_columns_and_load_rejects_other_files(blobs, tmp_path)
     model = build_classifier("lda")
     fit_model(model, X, y)
     with pytest.raises(ValueError, match="fitted on 5 features, 2 column names"):
-        save_model(tmp_path / "m.joblib", model, ["a", "b"], ["x", "y", "z"])
-    path = save_model(tmp_path / "m.joblib", model, list("abcde"), ["x", "y", "z"],
+        save_model(tmp_path / "m.pcssmodel", model, ["a", "b"], ["x", "y", "z"])
+    path = save_model(tmp_path / "m.pcssmodel", model, list("abcde"), ["x", "y", "z"],
                       neighbourhoods="k100-d0.5")
     assert load_model(path).neighbourhoods == ["k100-d0.5"]
     import joblib
-    joblib.dump({"something": "else"}, tmp_path / "other.joblib")
+    joblib.dump({"something": "else"}, tmp_path / "other.pcssmodel")
     with pytest.raises(ValueError, match="not a pcss classic model"):
-        load_model(tmp_path / "other.joblib")
+        load_model(tmp_path / "other.pcssmodel")

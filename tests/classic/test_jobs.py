@@ -47,7 +47,7 @@ def _split(tmp_path, name, n, seed, nan_every=7, buffer_every=5):
 def trained(tmp_path):
     feats, tiles = _split(tmp_path, "train", 600, 0)
     info = train_cell(feats, tiles, "r1", "rf", {"n_estimators": 10}, NAMES,
-                      model_path=tmp_path / "rf.joblib", info_path=tmp_path / "rf.json",
+                      model_path=tmp_path / "rf.pcssmodel", info_path=tmp_path / "rf.json",
                       sample=300, seed=1, threads=1, feature_names=FEATURES, las_codes=[6, 5, 2],
                       run={"dataset": "toy", "train_split": "train"})
     return tmp_path, info
@@ -55,7 +55,7 @@ def trained(tmp_path):
 
 def test_train_cell_saves_model_and_info(trained):
     tmp_path, info = trained
-    saved = load_model(tmp_path / "rf.joblib")
+    saved = load_model(tmp_path / "rf.pcssmodel")
     assert saved.feature_columns == ["planarity_r1", "linearity_r1", "height"]
     assert saved.neighbourhoods == ["r1"] and saved.class_names == NAMES
     assert saved.metadata["las_codes"] == [6, 5, 2] and saved.metadata["train_seconds"] > 0
@@ -68,7 +68,7 @@ def test_train_cell_saves_model_and_info(trained):
 def test_evaluate_cell_metrics_and_aligned_predictions(trained):
     tmp_path, _ = trained
     feats, tiles = _split(tmp_path, "test", 400, 5)
-    doc = evaluate_cell(tmp_path / "rf.joblib", feats, tiles, metrics_path=tmp_path / "m.json",
+    doc = evaluate_cell(tmp_path / "rf.pcssmodel", feats, tiles, metrics_path=tmp_path / "m.json",
                         predictions_path=tmp_path / "p.parquet", threads=1, split="test")
     assert read_metrics(tmp_path / "m.json") == doc
     assert doc["run"] == {"stage": "classic", "method": "rf", "method_label": "RF",
@@ -94,7 +94,7 @@ def test_evaluate_cell_metrics_and_aligned_predictions(trained):
 def test_importance_cell(trained):
     tmp_path, _ = trained
     test = _split(tmp_path, "test", 400, 5)
-    doc = importance_cell(tmp_path / "rf.joblib", [test, test], splits=["test", "test"],
+    doc = importance_cell(tmp_path / "rf.pcssmodel", [test, test], splits=["test", "test"],
                           n_repeats=2, sample_size=200, seed=0)
     assert doc["ranked_impurity"][0] == "planarity_r1"
     assert doc["ranked_permutation"][0] == "planarity_r1"
@@ -107,17 +107,17 @@ def test_importance_cell(trained):
 def test_training_without_defined_points_names_the_support(tmp_path):
     feats, tiles = _split(tmp_path, "train", 50, 0, nan_every=1)
     with pytest.raises(ValueError, match="r1.*supports"):
-        train_cell(feats, tiles, "r1", "lda", {}, NAMES, model_path=tmp_path / "m.joblib",
+        train_cell(feats, tiles, "r1", "lda", {}, NAMES, model_path=tmp_path / "m.pcssmodel",
                    sample=None, seed=0, feature_names=FEATURES, run={"dataset": "toy"})
 
 
 def test_points_table_counts_what_each_support_dropped(trained):
     tmp_path, _ = trained
     feats, tiles = _split(tmp_path, "train", 600, 0)
-    train_cell(feats, tiles, "r1", "lda", {}, NAMES, model_path=tmp_path / "lda.joblib",
+    train_cell(feats, tiles, "r1", "lda", {}, NAMES, model_path=tmp_path / "lda.pcssmodel",
                sample=300, seed=1, feature_names=FEATURES, run={"dataset": "toy"})
     test = _split(tmp_path, "test", 400, 5)
-    docs = [evaluate_cell(tmp_path / f"{c}.joblib", *test, split="test")
+    docs = [evaluate_cell(tmp_path / f"{c}.pcssmodel", *test, split="test")
             for c in ("rf", "lda")]
     df = points_table(docs)
     assert list(df.index) == ["R1"]

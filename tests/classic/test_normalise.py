@@ -71,7 +71,7 @@ def scene(tmp_path_factory):
 @pytest.mark.parametrize("mode", ["per_cloud_zscore", "per_cloud_minmax"])
 def test_the_model_keeps_its_mode_and_predict_applies_it_to_the_cloud_it_labels(scene, mode):
     out, names, (_, train_f, train_t), (test_cloud, test_f, test_t) = scene
-    model = out / f"lda_{mode}.joblib"
+    model = out / f"lda_{mode}.pcssmodel"
     train_cell([train_f], [train_t], "r1.5", "lda", {}, names, model_path=model, sample=None,
                seed=0, normalisation=mode, run={"dataset": "synthetic_als"})
     saved = load_model(model)
@@ -94,7 +94,7 @@ def test_the_model_keeps_its_mode_and_predict_applies_it_to_the_cloud_it_labels(
 
 def test_train_fitted_scaling_does_not_absorb_a_shift(scene):
     out, names, (_, train_f, train_t), (test_cloud, _, _) = scene
-    model = out / "lda_train.joblib"
+    model = out / "lda_train.pcssmodel"
     train_cell([train_f], [train_t], "r1.5", "lda", {}, names, model_path=model, sample=None, seed=0,
                run={"dataset": "synthetic_als"})
     saved = load_model(model)

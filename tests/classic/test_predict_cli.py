@@ -54,7 +54,7 @@ def scene(tmp_path_factory):
     features = pa.table(compute_features(xyz, "r1.5", list(CHAPTER2_FEATURES), threads=2))
     tile = pa.table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
                      "class": _classes(cloud, cmap).astype(np.int32)})
-    model = out / "rf.joblib"
+    model = out / "rf.pcssmodel"
     info = train_cell([features], [tile], "r1.5", "rf", {"n_estimators": 20}, list(cmap.names),
                       model_path=model, info_path=out / "rf.json", sample=20_000, seed=0, threads=2,
                       las_codes=las_codes(ds, cmap), run={"dataset": "synthetic_als"})
@@ -111,13 +111,13 @@ def test_units_and_bad_options():
 
 def test_a_damaged_or_foreign_model_file_is_named_and_nothing_is_written(scene, tmp_path):
     out, model, _, _ = scene
-    truncated = tmp_path / "truncated.joblib"
+    truncated = tmp_path / "truncated.pcssmodel"
     truncated.write_bytes(model.read_bytes()[:300])
     target = tmp_path / "labelled.laz"
-    with pytest.raises(ConfigError, match="truncated.joblib: not a readable model file"):
+    with pytest.raises(ConfigError, match="truncated.pcssmodel: not a readable model file"):
         _predict([str(truncated), str(out / "test_area1.las"), str(target)])
-    with pytest.raises(ConfigError, match="missing.joblib: cannot load the model"):
-        _predict([str(tmp_path / "missing.joblib"), str(out / "test_area1.las"), str(target)])
+    with pytest.raises(ConfigError, match="missing.pcssmodel: cannot load the model"):
+        _predict([str(tmp_path / "missing.pcssmodel"), str(out / "test_area1.las"), str(target)])
     assert not target.exists()
 
 
@@ -142,7 +142,7 @@ def test_predict_on_autzen_in_feet(shared_data, tmp_path):
     features = pa.table(compute_features(xyz, "r1.5", list(CHAPTER2_FEATURES), threads=2))
     tile = pa.table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
                      "class": _classes(cloud, cmap)[train].astype(np.int32)})
-    model = tmp_path / "rf.joblib"
+    model = tmp_path / "rf.pcssmodel"
     train_cell([features], [tile], "r1.5", "rf", {"n_estimators": 20}, list(cmap.names),
                model_path=model, sample=20_000, seed=0, threads=2, las_codes=las_codes(ds, cmap))
     # the test part only: a file the model never saw

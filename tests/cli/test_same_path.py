@@ -35,7 +35,7 @@ def test_a_command_never_writes_over_its_input(cloud, capsys, command):
 
 
 def test_predict_refuses_to_write_over_its_model_or_cloud(cloud, tmp_path, capsys):
-    model = tmp_path / "model.joblib"
+    model = tmp_path / "model.pcssmodel"
     model.write_bytes(b"not even read")
     for target in (cloud, model):
         before = target.read_bytes()

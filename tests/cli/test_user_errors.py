@@ -77,7 +77,7 @@ def test_rank_names_a_text_column_and_a_column_undefined_everywhere(tmp_path, ca
 
 @pytest.mark.parametrize("content", [b"\x80\x04\x95" + b"\x00" * 40, b"LASF" + bytes(range(200))])
 def test_a_damaged_or_foreign_model_file_is_named(cloud, tmp_path, capsys, content):
-    model = tmp_path / "model.joblib"
+    model = tmp_path / "model.pcssmodel"
     model.write_bytes(content)
     out = tmp_path / "labelled.parquet"
     assert main(["predict", str(model), str(cloud), str(out)]) == 2

@@ -84,7 +84,7 @@ def test_the_grid_writes_metrics_models_tables_and_figures(grid_run):
             assert doc["train_seconds"] > 0 and doc["test_seconds"] >= 0
             assert doc["dropped"]["undefined_features"] > 0            # reported, not hidden
             assert doc["dropped"]["train_not_sampled"] > 0
-            assert (out / "models" / "autzen" / scale / f"{clf}.joblib").is_file()
+            assert (out / "models" / "autzen" / scale / f"{clf}.pcssmodel").is_file()
         imp = json.loads((out / "importance" / "autzen" / f"{scale}.json").read_text())
         assert imp["ranked_impurity"] and imp["permutation"]
     report = out / "report" / "chapter2"

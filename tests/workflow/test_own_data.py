@@ -61,7 +61,7 @@ def test_one_command_trains_the_classifiers_and_writes_the_report(own_run):
 @pytest.mark.slow
 def test_pcss_predict_labels_a_new_file_with_the_trained_model(own_run, tmp_path):
     work, survey, env = own_run
-    model = work / "results" / "models" / "my_survey" / "r2" / "rf.joblib"
+    model = work / "results" / "models" / "my_survey" / "r2" / "rf.pcssmodel"
     out = tmp_path / "labelled.las"
     result = subprocess.run([sys.executable, "-m", "pcss.cli", "predict", str(model),
                              str(survey / "test" / "east.las"), str(out)],

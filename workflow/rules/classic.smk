@@ -1,6 +1,6 @@
 # Chapter 2: classifiers × supports × datasets, evaluation, importance, thesis tables and figures.
 #
-#   train split's feature manifest ──train_classic──▶ results/models/<dataset>/<support>/<classifier>.joblib (+ .json)
+#   train split's feature manifest ──train_classic──▶ results/models/<dataset>/<support>/<classifier>.pcssmodel (+ .json)
 #   model + a test split's manifest ──evaluate_classic──▶ results/metrics/<dataset>/<split>/<support>/<classifier>.json
 #                                                        results/predictions/<dataset>/<split>/<support>/<classifier>.parquet
 #   forest + the test splits ──importance_classic──▶ results/importance/<dataset>/<support>.json
@@ -51,7 +51,7 @@ rule train_classic:
         manifest=lambda w: FEATURE_MANIFEST.format(dataset=w.dataset, split=CLASSIC.experiments[w.dataset].train,
                                                    nbhd=CLASSIC.experiments[w.dataset].neighbourhood),
     output:
-        model=f"{MODEL}.joblib",
+        model=f"{MODEL}.pcssmodel",
         info=f"{MODEL}.json",
     wildcard_constraints:
         dataset="|".join(CLASSIC.experiments) or CLASSIC_NONE,
@@ -78,7 +78,7 @@ rule train_classic:
 
 rule evaluate_classic:
     input:
-        model=f"{MODEL}.joblib",
+        model=f"{MODEL}.pcssmodel",
         manifest=lambda w: FEATURE_MANIFEST.format(dataset=w.dataset, split=w.split,
                                                    nbhd=CLASSIC.experiments[w.dataset].neighbourhood),
     output:
@@ -105,7 +105,7 @@ rule evaluate_classic:
 rule importance_classic:
     input:
         model=lambda w: MODEL.format(dataset=w.dataset, scale=w.scale,
-                                     classifier=CLASSIC.importance["classifier"]) + ".joblib",
+                                     classifier=CLASSIC.importance["classifier"]) + ".pcssmodel",
         manifests=lambda w: [FEATURE_MANIFEST.format(dataset=w.dataset, split=t,
                                                      nbhd=CLASSIC.experiments[w.dataset].neighbourhood)
                              for t in CLASSIC.experiments[w.dataset].tests],

@@ -22,7 +22,7 @@ FEATURES = "results/features/{dataset}/{split}/{nbhd}"
 FEATURE_TABLE = f"{FEATURES}/{{tile}}.parquet"
 FEATURE_MANIFEST = f"{FEATURES}/manifest.json"
 # Chapter 2
-MODEL = "results/models/{dataset}/{scale}/{classifier}"      # + .joblib (model), .json (info)
+MODEL = "results/models/{dataset}/{scale}/{classifier}"      # + .pcssmodel (model), .json (info)
 METRICS = "results/metrics/{dataset}/{split}/{scale}/{classifier}.json"
 PREDICTIONS = "results/predictions/{dataset}/{split}/{scale}/{classifier}.parquet"
 IMPORTANCE = "results/importance/{dataset}/{scale}.json"

@@ -1,7 +1,7 @@
 """A saved Chapter 2 model on any cloud: compute the features it needs, predict every point.
 
     from pcss.classic.apply import predict_cloud
-    result = predict_cloud(load_model("rf.joblib"), io.read("in.laz"), to_metres=0.3048)
+    result = predict_cloud(load_model("rf.pcssmodel"), io.read("in.laz"), to_metres=0.3048)
     result.codes       # LAS classification per point (or class index), uint8 / int16
     result.predicted   # True where the model classified the point itself
 

@@ -1,6 +1,6 @@
 """``pcss predict MODEL IN OUT``: label a cloud with a trained Chapter 2 model.
 
-    pcss predict results/models/autzen/r1.5/rf.joblib my_cloud.laz labelled.laz --unit foot
+    pcss predict results/models/autzen/r1.5/rf.pcssmodel my_cloud.laz labelled.laz --unit foot
 
 Reads any cloud ``pcss.io.read`` reads (LAS/LAZ, PLY, text, Parquet tiles...), computes exactly
 the features the model was trained on (its neighbourhood and feature list, stored in the model
@@ -19,8 +19,10 @@ whole, as the workflow scaled each split: a point's label then depends on the cl
 labelled in (its extent and its mix of classes), so label whole files, not cut-outs of them.
 
 Coordinates are taken as metres unless ``--unit`` or ``--to-metres`` says otherwise (the
-model's radii are metres; Autzen's file is in feet: ``--unit foot``). Model files are pickles:
-load only models you made or trust.
+model's radii are metres; Autzen's file is in feet: ``--unit foot``). Loading a model
+file executes nothing it names outside a fixed list of trusted types (see
+``pcss.classic.model_io``); an older ``.joblib`` model (format 1, a pickle) is refused unopened:
+retrain it.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def add_predict_parser(subparsers: argparse._SubParsersAction) -> argparse.Argum
 
     p = subparsers.add_parser("predict", help="label a cloud with a trained classic model (Chapter 2)",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("model", help="model file (.joblib) written by the workflow's train rule")
+    p.add_argument("model", help="model file (.pcssmodel) written by the workflow's train rule")
     p.add_argument("input", help="cloud to label")
     p.add_argument("output", help="labelled cloud (.las/.laz, .parquet, .ply)")
     p.add_argument("--format", choices=sorted(io.FORMATS), help="input format (default: from the extension)")
