@@ -1,7 +1,7 @@
 """Speed and memory of pcss.features against jakteristics and pgeof, measured in one run.
 
     .venv/bin/python benchmarks/features_speed.py [--quick] [--threads 2] [--repeat 3]
-        [--repeat-reference 1] [--only als,mls,memory] [--no-reference]
+        [--repeat-reference 1] [--only als,mls,memory,e2e] [--no-reference]
 
 Cases (the same points and the same features: jakteristics' nine eigen features, which cover
 pgeof's eight selected ones; pcss's time for its whole geometric set, 14 features with
@@ -17,6 +17,11 @@ roughness and height difference, is printed too, without a target):
     (``max_k_neighbors=100``: the first 100 found, not the nearest, so it does less than a
     true kNN), >= 1.5x pgeof (its kNN path: ``radius_search(..., 0.5, 100)``, float32 on
     centred coordinates, then ``compute_features`` on the neighbour lists).
+(e2e) end to end (``--only e2e``): the airborne points written to a LAS file once, then the
+    real ``pcss features IN OUT.parquet --radii 0.5 1 1.5 2 3 --features <the nine>
+    --threads T`` in a subprocess against a jakteristics script in a subprocess (read the LAS
+    with laspy, the same nine features at the same five radii, write them to Parquet as
+    float32), alternating, the median of ``--repeat`` runs each (at least 3). Target: >= 12x.
 (c) memory: 4M points (Autzen replicated), all five radii and all 14 geometric features (71
     columns), in a fresh subprocess: its peak resident memory under 2048 MB (VmHWM; its
     ru_maxrss is printed too, but Linux lets a vfork-ed child inherit the parent's peak).
@@ -269,13 +274,103 @@ def case_memory(args, results):
     results.append(("memory peak MB", info["peak_mb"], MEMORY_BAR_MB, ok))
 
 
+JAK_SCRIPT = """
+import sys
+import jakteristics
+import laspy
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from jakteristics import ckdtree
+
+names, radii, threads = sys.argv[3].split(","), [float(r) for r in sys.argv[4].split(",")], int(sys.argv[5])
+las = laspy.read(sys.argv[1])
+xyz = np.column_stack([las.x, las.y, las.z])
+tree = ckdtree.ckdtree.cKDTree(xyz)
+columns = {}
+for r in radii:
+    feats = jakteristics.compute_features(xyz, r, kdtree=tree, num_threads=threads,
+                                          feature_names=names, max_k_neighbors=50000)
+    for i, name in enumerate(names):
+        columns[f"{name}_r{r:g}"] = feats[:, i].astype(np.float32)
+pq.write_table(pa.table(columns), sys.argv[2])
+"""
+
+
+def _pcss_command() -> list[str]:
+    """The installed console script beside this interpreter, else ``python -m pcss.cli``."""
+    script = Path(sys.executable).parent / "pcss"
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "pcss.cli"]
+
+
+def _wall(cmd: list[str]) -> float:
+    """Wall seconds of a subprocess; its CPU seconds (user + system, all threads) go to CPU."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
+    elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{cmd[:2]} failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    CPU[elapsed] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return elapsed
+
+
+def case_e2e(args, results):
+    """``pcss features`` against the jakteristics script, both end to end in subprocesses."""
+    import tempfile
+
+    import laspy
+    xyz = autzen(args.scale * 1_000_000)
+    repeat = max(3, args.repeat)
+    radii = " ".join(f"{r:g}" for r in RADII)
+    print(f"(e2e) end to end: Autzen x{len(xyz) // 110000}, {len(xyz):,} points, radii {radii}, "
+          f"the nine shared features, {args.threads} threads, median of {repeat} alternating runs")
+    with tempfile.TemporaryDirectory(prefix="pcss-e2e-") as tmp:
+        src, script = Path(tmp) / "als.las", Path(tmp) / "jak.py"
+        header = laspy.LasHeader(point_format=1, version="1.2")
+        header.scales, header.offsets = np.full(3, 0.001), np.floor(xyz.min(axis=0))
+        las = laspy.LasData(header)
+        las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+        las.write(str(src))
+        script.write_text(JAK_SCRIPT)
+        ours = [*_pcss_command(), "features", str(src), str(Path(tmp) / "pcss.parquet"),
+                "--radii", *radii.split(), "--features", *SAME_FEATURES,
+                "--threads", str(args.threads)]
+        ref = [sys.executable, str(script), str(src), str(Path(tmp) / "jak.parquet"),
+               ",".join(JAK_FEATURES), ",".join(map(str, RADII)), str(args.threads)]
+        _wall(ours)   # warm-up: numba's cache of the kernels (once per install), the OS file cache
+        version = float(np.median([_wall([*_pcss_command(), "--version"]) for _ in range(3)]))
+        print(f"  pcss --version: {version:.3f} s")
+        t_ours, t_ref = [], []
+        for i in range(repeat):
+            t_ours.append(_wall(ours))
+            if args.reference:
+                t_ref.append(_wall(ref))
+            print(f"  run {i + 1}: pcss features {t_ours[-1]:.2f} s (cpu {CPU[t_ours[-1]]:.2f} s)"
+                  + (f", jakteristics script {t_ref[-1]:.2f} s (cpu {CPU[t_ref[-1]]:.2f} s)"
+                     if t_ref else ""), flush=True)
+    ours_s = float(np.median(t_ours))
+    ours_cpu = float(np.median([CPU[t] for t in t_ours]))
+    print(f"  pcss features (subprocess): {ours_s:8.3f} s  {len(xyz) / ours_s / 1e6:7.3f} M points/s"
+          f"  (cpu {ours_cpu:.2f} s)")
+    if t_ref:
+        ref_s = float(np.median(t_ref))
+        ref_cpu = float(np.median([CPU[t] for t in t_ref]))
+        ratio = ref_s / ours_s
+        ok = ratio >= 12
+        print(f"  jakteristics script:        {ref_s:8.3f} s  ratio {ratio:6.2f}x  target >= 12x "
+              f"{'ok' if ok else 'MISSED'}  (cpu {ref_cpu:.2f} s, cpu ratio {ref_cpu / ours_cpu:.2f}x)")
+        results.append(("end to end vs jakteristics script", ratio, 12, ok))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="clouds ~8x smaller")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--repeat-reference", type=int, default=1)
-    ap.add_argument("--only", default="als,mls,memory", help="comma list of als, mls, memory")
+    ap.add_argument("--only", default="als,mls,memory", help="comma list of als, mls, memory, e2e")
     ap.add_argument("--no-reference", dest="reference", action="store_false")
     ap.add_argument("--memory-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -288,7 +383,7 @@ def main(argv=None) -> int:
           f"repeat {args.repeat} (references {args.repeat_reference}), "
           f"load average at start {os.getloadavg()[0]:.2f}")
     results = []
-    cases = {"als": case_als, "mls": case_mls, "memory": case_memory}
+    cases = {"als": case_als, "mls": case_mls, "memory": case_memory, "e2e": case_e2e}
     for name in args.only.split(","):
         cases[name.strip()](args, results)
     missed = [r for r in results if not r[3]]
