@@ -1,23 +1,29 @@
-"""`pcss` command line: inspect and convert point clouds (later stages add their commands here)."""
+"""`pcss` command line: inspect and convert point clouds (later stages add their commands here).
+
+Start-up is kept light: this module imports only argparse-level things, and a subcommand's
+module (numpy, pyarrow, numba kernels, scipy, scikit-learn...) is imported only when that
+subcommand runs. ``main`` builds the full sub-parser of the one subcommand named on the
+command line; the others are listed by name and help only.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
 import sys
-from typing import Sequence
+from typing import Callable, Sequence
 
-import numpy as np
-
-from pcss import __version__, io
-from pcss.classic.cli import add_predict_parser
+from pcss import __version__
 from pcss.errors import CloudFormatError, ConfigError
-from pcss.io.atomic import refuse_overwriting_inputs
-from pcss.features.cli import add_features_parser
-from pcss.selection.cli import add_rank_parser
 
 
 def _info(args: argparse.Namespace) -> None:
+    import json
+
+    import numpy as np
+
+    from pcss import io
+
     table = io.read(args.input, args.format)
     print(f"{args.input}: {table.num_rows} points")
     for field in table.schema:
@@ -29,6 +35,11 @@ def _info(args: argparse.Namespace) -> None:
 
 
 def _convert(args: argparse.Namespace) -> None:
+    import json
+
+    from pcss import io
+    from pcss.io.atomic import refuse_overwriting_inputs
+
     refuse_overwriting_inputs(args.output, args.input)
     try:
         spec = json.loads(args.spec) if args.spec else {}
@@ -41,34 +52,104 @@ def _convert(args: argparse.Namespace) -> None:
     print(f"{args.output}: {table.num_rows} points")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pcss", description=__doc__)
-    parser.add_argument("--version", action="version", version=f"pcss {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+def _formats() -> list[str]:
+    from pcss.io import FORMATS   # a plain table: pcss.io imports no array library up front
 
-    info = sub.add_parser("info", help="point count, columns, label histogram and metadata of a cloud")
+    return sorted(FORMATS)
+
+
+def _add_info(sub) -> None:
+    info = sub.add_parser("info", help=COMMANDS["info"][0])
     info.add_argument("input")
-    info.add_argument("--format", choices=sorted(io.FORMATS))
+    info.add_argument("--format", choices=_formats())
     info.set_defaults(run=_info)
 
-    conv = sub.add_parser("convert", help="convert between LAS/LAZ, PLY, SemanticKITTI, text and Parquet tiles")
+
+def _add_convert(sub) -> None:
+    conv = sub.add_parser("convert", help=COMMANDS["convert"][0])
     conv.add_argument("input")
     conv.add_argument("output")
-    conv.add_argument("--format", choices=sorted(io.FORMATS), help="input format (default: from the extension)")
-    conv.add_argument("--output-format", choices=sorted(io.FORMATS))
+    conv.add_argument("--format", choices=_formats(), help="input format (default: from the extension)")
+    conv.add_argument("--output-format", choices=_formats())
     conv.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"), help="subtract this offset")
     conv.add_argument("--unit", help="record this coordinate unit in the metadata")
     conv.add_argument("--spec", help='reader options as JSON, e.g. \'{"columns": ["x","y","z","label"]}\'')
     conv.set_defaults(run=_convert)
 
-    add_features_parser(sub)
-    add_rank_parser(sub)
-    add_predict_parser(sub)
+
+def _run_features(args: argparse.Namespace) -> None:
+    from pcss.features.cli import run_features   # numba kernels: only when features run
+
+    run_features(args)
+
+
+def _add_features(sub) -> None:
+    """``pcss features``; defined here, not in pcss.features.cli, because importing anything
+    in the pcss.features package loads numba and the compiled kernels."""
+    from pcss.io.units import UNITS_TO_METRES
+
+    p = sub.add_parser(
+        "features", help=COMMANDS["features"][0],
+        description="Columns are named {feature}_r{radius} (radius specs), {feature}_k{k} (kNN) "
+                    "or {feature}_m{m} (minimum count), plus neighbours_* counts; NaN where a "
+                    "feature is undefined (too few neighbours). Only the features asked for "
+                    "(--features) are computed.")
+    p.add_argument("input")
+    p.add_argument("output", help=".parquet: the feature table; .las/.laz/.ply: the cloud plus the features")
+    p.add_argument("--radii", type=float, nargs="+", metavar="R", help="sphere radii in metres, e.g. 0.5 1 2")
+    p.add_argument("--knn", type=int, metavar="K", help="the K nearest neighbours (with --max-dist)")
+    p.add_argument("--min-count", type=int, metavar="M", help="at least M neighbours, grown from --max-dist")
+    p.add_argument("--max-dist", type=float, metavar="D", help="search distance for --knn / --min-count (m)")
+    p.add_argument("--features", nargs="+", help="feature names (default: every geometric feature)")
+    p.add_argument("--unit", choices=sorted(UNITS_TO_METRES), default="m",
+                   help="unit of the input coordinates (default metres)")
+    p.add_argument("--format", choices=_formats(), help="input format (default: from the extension)")
+    p.add_argument("--threads", type=int, help="threads (default: all cores)")
+    p.set_defaults(run=_run_features)
+
+
+def _from(module: str, function: str) -> Callable:
+    """A sub-parser builder living in ``module``, imported only when called."""
+    def add(sub) -> None:
+        getattr(importlib.import_module(module), function)(sub)
+    return add
+
+
+# name -> (help in the command list, builder of the full sub-parser)
+COMMANDS: dict[str, tuple[str, Callable]] = {
+    "info": ("point count, columns, label histogram and metadata of a cloud", _add_info),
+    "convert": ("convert between LAS/LAZ, PLY, SemanticKITTI, text and Parquet tiles", _add_convert),
+    "features": ("per-point geometric features (Parquet, or LAS/PLY with extra fields)", _add_features),
+    "rank": ("score features against a label (IG, Chi², ReliefF, RF importance)",
+             _from("pcss.selection.cli", "add_rank_parser")),
+    "predict": ("label a cloud with a trained classic model (Chapter 2)",
+                _from("pcss.classic.cli", "add_predict_parser")),
+}
+
+
+def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The ``pcss`` parser: full sub-parsers for ``commands`` (default: every command, which
+    imports every subcommand's module), the others by name and help only."""
+    parser = argparse.ArgumentParser(prog="pcss", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"pcss {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (help_text, add) in COMMANDS.items():
+        if commands is None or name in commands:
+            add(sub)
+        else:
+            sub.add_parser(name, help=help_text)
     return parser
 
 
+def _named(argv: Sequence[str]) -> list[str]:
+    """The subcommand on the command line (the first word that is not an option), if any."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return [word] if word in COMMANDS else []
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(_named(argv)).parse_args(argv)
     try:
         args.run(args)
     except (CloudFormatError, ConfigError) as exc:

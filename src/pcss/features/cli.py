@@ -1,4 +1,8 @@
-"""`pcss features IN OUT`: per-point geometric features of any readable cloud."""
+"""`pcss features IN OUT`: per-point geometric features of any readable cloud.
+
+The sub-parser is defined in ``pcss.cli`` (importing this module loads numba and the kernels);
+this module runs the command.
+"""
 
 from __future__ import annotations
 
@@ -15,27 +19,6 @@ from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
 from pcss.io.atomic import refuse_overwriting_inputs
 from pcss.io.units import UNITS_TO_METRES
-
-
-
-def add_features_parser(subparsers) -> None:
-    p = subparsers.add_parser(
-        "features", help="per-point geometric features (Parquet, or LAS/PLY with extra fields)",
-        description="Columns are named {feature}_r{radius} (radius specs), {feature}_k{k} (kNN) "
-                    "or {feature}_m{m} (minimum count), plus neighbours_* counts; NaN where a "
-                    "feature is undefined (too few neighbours).")
-    p.add_argument("input")
-    p.add_argument("output", help=".parquet: the feature table; .las/.laz/.ply: the cloud plus the features")
-    p.add_argument("--radii", type=float, nargs="+", metavar="R", help="sphere radii in metres, e.g. 0.5 1 2")
-    p.add_argument("--knn", type=int, metavar="K", help="the K nearest neighbours (with --max-dist)")
-    p.add_argument("--min-count", type=int, metavar="M", help="at least M neighbours, grown from --max-dist")
-    p.add_argument("--max-dist", type=float, metavar="D", help="search distance for --knn / --min-count (m)")
-    p.add_argument("--features", nargs="+", help="feature names (default: every geometric feature)")
-    p.add_argument("--unit", choices=sorted(UNITS_TO_METRES), default="m",
-                   help="unit of the input coordinates (default metres)")
-    p.add_argument("--format", choices=sorted(io.FORMATS), help="input format (default: from the extension)")
-    p.add_argument("--threads", type=int, help="threads (default: all cores)")
-    p.set_defaults(run=run_features)
 
 
 def specs_from_args(args: argparse.Namespace) -> list[Neighbourhood]:
@@ -73,7 +56,7 @@ def run_features(args: argparse.Namespace) -> None:
     if "intensity" in names and intensity is None:
         raise ConfigError(f"--features intensity: {args.input} has no intensity field")
     scale = UNITS_TO_METRES[args.unit]
-    xyz = pa.table({c: cloud.column(c) for c in "xyz"}).to_pandas().to_numpy() * scale
+    xyz = np.column_stack([cloud.column(c).to_numpy() for c in "xyz"]) * scale
     offset = np.asarray(io.metadata(cloud).get("offset") or [0.0, 0.0, 0.0], np.float64) * scale
     ground = _ground(xyz + offset) if "height_above_ground" in names else None
     columns: dict = {}

@@ -15,16 +15,23 @@ are imported lazily so a missing optional dependency only affects its own format
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
-
-import pyarrow as pa
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 from pcss.errors import CloudFormatError
-from pcss.io.canonical import concat, make_table, metadata, update_metadata, validate, with_metadata
 
-__all__ = ["read", "write", "iter_chunks", "infer_format", "FORMATS",
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+    from pcss.io.canonical import concat, make_table, metadata, update_metadata, validate, with_metadata
+
+# Re-exported from pcss.io.canonical on first use (``__getattr__``): importing pcss.io (for
+# FORMATS, say, in the command line's parser) loads neither numpy nor pyarrow.
+_CANONICAL = ("make_table", "metadata", "update_metadata", "with_metadata", "validate", "concat")
+
+__all__ = ["read", "write", "iter_chunks", "infer_format", "write_errors", "FORMATS",
            "make_table", "metadata", "update_metadata", "with_metadata", "validate", "concat"]
 
 # format name -> (module, file suffixes). Suffix matching is on the lower-cased full name.
@@ -37,6 +44,43 @@ FORMATS: dict[str, tuple[str, tuple[str, ...]]] = {
     "vaihingen": ("pcss.io.ascii", (".pts", ".pts.gz")),
     "text": ("pcss.io.ascii", (".txt", ".csv", ".xyz", ".asc", ".txt.gz", ".csv.gz")),
 }
+
+
+def __getattr__(name: str) -> Any:
+    if name in _CANONICAL:
+        from pcss.io import canonical
+
+        return getattr(canonical, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+@contextlib.contextmanager
+def write_errors(path: str | Path, what: str, *errors: type[BaseException]) -> Iterator[None]:
+    """A write that fails inside (any OSError: a full disk, a quota...; or one of ``errors``)
+    raises CloudFormatError naming ``path``, the target, not the temporary file the library
+    had open (whose name the library's error carries, if any). Use it inside ``atomic_path``,
+    which then removes the partial temporary file."""
+    try:
+        yield
+    except CloudFormatError:
+        raise
+    except (OSError, *errors) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        if not isinstance(exc, OSError):   # e.g. lazrs: "IoError: Failed to call write"
+            reason += _full_disk(path)
+        raise CloudFormatError(path, f"cannot write {what} ({reason})") from exc
+
+
+def _full_disk(path: str | Path) -> str:
+    """A note when the target's disk is (all but) full: some libraries' errors drop the
+    operating system's "No space left on device"."""
+    import shutil
+
+    try:
+        free = shutil.disk_usage(Path(path).parent).free
+    except OSError:
+        return ""
+    return f"; the disk is full: {free} bytes free" if free < (1 << 20) else ""
 
 
 def infer_format(path: str | Path) -> str:
@@ -85,6 +129,8 @@ def iter_chunks(path: str | Path, format: str | None = None, chunk_points: int =
         for chunk in streamer(path, chunk_points, **spec):
             yield _finish(chunk, path, offset, unit)
         return
+    from pcss.io.canonical import metadata, with_metadata
+
     table = read(path, fmt, offset=offset, unit=unit, **spec)
     for start in range(0, max(table.num_rows, 1), chunk_points):
         yield with_metadata(table.slice(start, chunk_points), metadata(table))
@@ -96,11 +142,17 @@ def write(table: pa.Table, path: str | Path, format: str | None = None, **opts: 
     writer = _function(fmt, "write", path)
     if writer is None:
         raise CloudFormatError(path, f"format {fmt!r} can be read but not written")
+    from pcss.io.canonical import validate
+
     validate(table, path)
     writer(table, Path(path), **opts)
 
 
 def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: str | None) -> pa.Table:
+    import pyarrow as pa
+
+    from pcss.io.canonical import metadata, validate, with_metadata
+
     meta = metadata(table)
     if meta.get("source") is None:
         meta["source"] = str(path)

@@ -26,6 +26,7 @@ import numpy as np
 import pyarrow as pa
 
 from pcss.errors import CloudFormatError
+from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import make_table, metadata
 
@@ -269,10 +270,17 @@ def write_las(table: pa.Table, path: str | Path, classification: str | None = "c
 
 
 def _write_guard(path: Path, action) -> None:
-    try:
+    with write_errors(path, "LAS", laspy.LaspyException, ValueError, OverflowError, *_lazrs_errors()):
         action()
-    except (laspy.LaspyException, ValueError, OverflowError, OSError) as exc:
-        raise CloudFormatError(path, f"cannot write LAS ({exc})") from exc
+
+
+def _lazrs_errors() -> tuple[type[BaseException], ...]:
+    """lazrs's own error (a LAZ write that fails inside the compressor: a full disk), if installed."""
+    try:
+        from lazrs import LazrsError
+    except ImportError:
+        return ()
+    return (LazrsError,)
 
 
 def _choose_format(path: Path, table: pa.Table, las_meta: dict, point_format: int | None,

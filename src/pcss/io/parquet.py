@@ -8,6 +8,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pcss.errors import CloudFormatError
+from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import validate
 
@@ -26,14 +27,25 @@ def read_parquet(path: str | Path, columns: list[str] | None = None) -> pa.Table
 def write_parquet(table: pa.Table, path: str | Path) -> None:
     """Write a canonical tile atomically (validated first, so no bad tile is ever written)."""
     validate(table, path)
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp, write_errors(path, "Parquet"):
         pq.write_table(table, tmp, compression="zstd")
 
 
 def write_feature_parquet(table: pa.Table, path: str | Path) -> None:
-    """Write a feature (or other per-point) table atomically: numeric columns, no coordinates needed."""
+    """Write a feature (or other per-point) table atomically: numeric columns, no coordinates needed.
+
+    Float features have few repeated values, so no dictionary encoding (Arrow would build one
+    per column and then fall back to plain: most of the old write time); floats are stored
+    byte-stream-split (the bytes of each value in four streams: exponents compress, mantissas
+    do not) and compressed with LZ4. On 990,000 points x 50 columns (45 float32 features, 5
+    int32 counts) this wrote in 0.65 s / 125 MB against 2.4 s / 146 MB for zstd with
+    dictionaries (zstd level 1 on the same encoding: 1.06 s / 118 MB; no compression: 0.57 s /
+    198 MB) - see benchmarks/features_speed.py, end-to-end case.
+    """
     for field in table.schema:
         if not (pa.types.is_integer(field.type) or pa.types.is_floating(field.type)):
             raise CloudFormatError(path, f"column {field.name!r} has non-numeric dtype {field.type}")
-    with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+    floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+    with atomic_path(path) as tmp, write_errors(path, "Parquet"):
+        pq.write_table(table, tmp, compression="lz4", use_dictionary=False,
+                       use_byte_stream_split=floats or False)

@@ -21,6 +21,7 @@ import plyfile
 import pyarrow as pa
 
 from pcss.errors import CloudFormatError
+from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import COLUMN_TYPES, make_table, metadata
 
@@ -161,7 +162,7 @@ def write_ply(table: pa.Table, path: str | Path, binary: bool = True, pcss_comme
         comments = []
     element = plyfile.PlyElement.describe(data, "vertex")
     ply = plyfile.PlyData([element], text=not binary, byte_order="<", comments=comments)
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp, write_errors(path, "PLY"):
         if binary:
             ply.write(str(tmp))
         else:  # plyfile formats ASCII row by row (slow); pandas writes exact shortest reprs
