@@ -1,4 +1,8 @@
-"""Feature table of one tile for one neighbourhood spec (core points computed, buffer as neighbours)."""
+"""Feature table of one tile for one neighbourhood spec (core points computed, buffer as neighbours).
+
+The table carries its completeness record (the tile, the spec, the features: pcss.features.sets),
+written in the same atomic write as the data; the manifest and every reader check it.
+"""
 
 import sys
 from pathlib import Path
@@ -17,6 +21,7 @@ nbhd = snakemake.wildcards.nbhd  # noqa: F821
 with tqdm(total=int(core_mask(tile).sum()), desc=f"features {nbhd}", unit=" points",
           mininterval=5) as bar:
     table = tile_feature_table(tile, nbhd, snakemake.params.features,  # noqa: F821
-                               threads=snakemake.threads, progress=bar.update)  # noqa: F821
+                               threads=snakemake.threads, progress=bar.update,  # noqa: F821
+                               tile_file=snakemake.input.tile)  # noqa: F821
 write_feature_parquet(table, snakemake.output[0])  # noqa: F821
 log.info("%s: %d rows, %d columns", snakemake.output[0], table.num_rows, table.num_columns)  # noqa: F821

@@ -4,7 +4,14 @@ columns and their class.
 A feature table is row-aligned with its cloud tile (same rows, same order). Only the tile's own
 points are returned (``pcss.io.tiles.core_mask``: buffer rows repeat a neighbouring tile's
 points and have no features of their own), in tile order. Every problem is a CloudFormatError
-naming the file: unreadable Parquet, a missing column, tables of different lengths.
+naming the file: unreadable Parquet, a missing column, tables of different lengths, a table
+whose completeness record (``pcss.features.sets``) does not match the tile: computed for another
+tile or another version of it, cut short, or not marked complete.
+
+A table without a record is read with a warning, not refused: tables of whole clouds written by
+``pcss features`` carry none (they belong to no tile) and neither do tables built in memory;
+the workflow refuses record-less tables at its manifests (``write_feature_manifest``,
+``read_feature_manifest``), which every workflow consumer reads first.
 
 ``height`` (z plus the tile's z offset) is taken from the tile when a feature table lacks it,
 so that tables computed without it still serve models that use it; so is
@@ -16,12 +23,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
+import warnings
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pcss.errors import CloudFormatError
+from pcss.features.sets import check_record, record_of, tile_fingerprint
 from pcss.io import canonical
 from pcss.io.tiles import core_mask
 
@@ -73,14 +82,28 @@ def _height_above_ground(tile: pa.Table, ground) -> np.ndarray:
     return ground.height_above(xyz)
 
 
+def _check_completeness(features: Source, ftab: pa.Table, tile: Source, tab: pa.Table) -> None:
+    """The table's completeness record against the tile (module docstring); none: a warning."""
+    record = record_of(canonical.metadata(ftab))
+    if record is None:
+        if _name(features) is not None:
+            warnings.warn(f"{features}: feature table without a completeness record (written before "
+                          f"feature tables carried one, or by `pcss features`): not checked against "
+                          f"its tile {_name(tile) or '<in-memory tile>'}", stacklevel=3)
+        return
+    check_record(_name(features), record, _name(tile), tile_rows=tab.num_rows, table_rows=ftab.num_rows,
+                 fingerprint=tile_fingerprint(tab))
+
+
 def read_tile_points(features: Source, tile: Source, columns: Sequence[str], *,
                      label: str = "class", with_xyz: bool = False, ground=None) -> TilePoints:
     """The core points of ``tile`` with the ``columns`` of its feature table ``features``
     (Parquet paths or tables) and the tile's ``label`` column; ``ground``: the cloud's
     ``GroundModel``, for a ``height_above_ground`` column the table lacks."""
     columns = list(columns)
-    tab = _read(tile, ["x", "y", "z", label, "core"], "cloud tile")
+    tab = _read(tile, ["x", "y", "z", label, "core", "point_index"], "cloud tile")
     ftab = _read(features, columns, "feature table")
+    _check_completeness(features, ftab, tile, tab)
     if ftab.num_rows != tab.num_rows:
         raise CloudFormatError(_name(features), f"feature table has {ftab.num_rows} rows, its tile "
                                                 f"{tab.num_rows}" + (f" ({tile})" if _name(tile) else ""))
