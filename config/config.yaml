@@ -60,6 +60,11 @@ classic:
       test: [test_area1, test_area2]
       neighbourhood: r0.5-1-1.5-2-3
       sample: 20000
+      # The comparison: the same experiment with height above a ground model fitted to each
+      # split (pcss.features.ground) in place of absolute z, at one support, three classifiers
+      # (results under synthetic_als+above_ground/, table settings_synthetic_als_test_area2).
+      variants:
+        above_ground: {height: above_ground, supports: [1], classifiers: [lda, rf, dt]}
     # Autzen, the registry's spatial split (the built-in autzen.yaml): train on x < 636700 ft
     # (the western 72,000 points), test on x >= 636700 ft (the eastern 38,000). R0.5 is left out
     # as the thesis left it out on Vaihingen: at Autzen's ~2 points/m², 96% of the test points
@@ -70,5 +75,9 @@ classic:
       neighbourhood: r0.5-1-1.5-2-3
       supports: [1, 1.5, 2, 3]
       sample: 20000
+      # The comparison: each split's columns standardised with that split's own statistics
+      # (pcss.classic.normalise) in place of the train-fitted scaler, at one support.
+      variants:
+        per_cloud: {normalisation: per_cloud_zscore, supports: [1], classifiers: [lda, lr, rf]}
   # RF importance per support: impurity, and permutation on 10,000 test points, 3 shuffles each
   importance: {n_repeats: 3, sample_size: 10000}

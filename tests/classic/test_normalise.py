@@ -8,13 +8,12 @@ import pyarrow as pa
 import pytest
 
 from pcss.classic.apply import predict_cloud
-from pcss.classic.data import CHAPTER2_FEATURES, chapter2_columns, point_set
+from pcss.classic.data import chapter2_columns, point_set
 from pcss.classic.jobs import evaluate_cell, train_cell
 from pcss.classic.model_io import load_model
 from pcss.classic.normalise import CloudStats, normalise
-from pcss.datasets.registry import load_dataset
 from pcss.datasets.tiling import tile_stream
-from pcss.io import canonical, read
+from pcss.io import canonical
 from pcss.io.parquet import read_parquet
 from pcss.io.tiles import tile_paths
 
@@ -47,25 +46,9 @@ def test_split_statistics_are_those_of_the_untiled_cloud(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def scene(tmp_path_factory):
-    from pcss.datasets import synthetic
-    from pcss.features import compute_features
-
-    out = tmp_path_factory.mktemp("scene")
-    synthetic.generate_als(synthetic.AlsConfig(length=120.0, width=60.0, density=8.0), 3, out)
-    cmap = load_dataset("synthetic_als").class_map()
-    lookup, low = cmap.lookup()
-
-    def pair(name):
-        cloud = read(out / f"{name}.las")
-        xyz = np.column_stack([cloud.column(c).to_numpy() for c in "xyz"])
-        label = cloud.column("label").to_numpy().astype(np.int64) - low
-        cls = np.where((label >= 0) & (label < len(lookup)), lookup[np.clip(label, 0, len(lookup) - 1)], -1)
-        features = pa.table(compute_features(xyz, "r1.5", list(CHAPTER2_FEATURES), threads=2))
-        return cloud, features, pa.table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
-                                          "class": cls.astype(np.int32)})
-
-    return out, list(cmap.names), pair("train"), pair("test_area1")
+def scene(als_scene):
+    out, names, *areas = als_scene
+    return out, names, *[(cloud, f, t) for cloud, f, t, _ in areas]
 
 
 @pytest.mark.parametrize("mode", ["per_cloud_zscore", "per_cloud_minmax"])

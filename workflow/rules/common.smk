@@ -22,10 +22,12 @@ FEATURES = "results/features/{dataset}/{split}/{nbhd}"
 FEATURE_TABLE = f"{FEATURES}/{{tile}}.parquet"
 FEATURE_MANIFEST = f"{FEATURES}/manifest.json"
 # Chapter 2
-MODEL = "results/models/{dataset}/{scale}/{classifier}"      # + .pcssmodel (model), .json (info)
-METRICS = "results/metrics/{dataset}/{split}/{scale}/{classifier}.json"
-PREDICTIONS = "results/predictions/{dataset}/{split}/{scale}/{classifier}.parquet"
-IMPORTANCE = "results/importance/{dataset}/{scale}.json"
+GROUND = "results/ground/{dataset}/{split}.npz"               # a split's ground model
+# {experiment}: the dataset, or <dataset>+<variant> for a comparison setting (pcss.classic.plan)
+MODEL = "results/models/{experiment}/{scale}/{classifier}"      # + .pcssmodel (model), .json (info)
+METRICS = "results/metrics/{experiment}/{split}/{scale}/{classifier}.json"
+PREDICTIONS = "results/predictions/{experiment}/{split}/{scale}/{classifier}.parquet"
+IMPORTANCE = "results/importance/{experiment}/{scale}.json"
 CHAPTER2 = "results/report/chapter2"
 # Chapter 4, ranking and subsets
 RANKING = "results/ranking/{dataset}/{nbhd}"

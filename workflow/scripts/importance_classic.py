@@ -15,6 +15,7 @@ p = snakemake.params  # noqa: F821
 tests = [read_feature_manifest(m) for m in snakemake.input.manifests]  # noqa: F821
 doc = importance_cell(snakemake.input.model, tests, permutation=p.settings["permutation"],  # noqa: F821
                       n_repeats=p.settings["n_repeats"], sample_size=p.settings["sample_size"],
-                      seed=p.seed, threads=snakemake.threads, splits=p.tests)  # noqa: F821
+                      seed=p.seed, threads=snakemake.threads, splits=p.tests,  # noqa: F821
+                      grounds=list(snakemake.input.grounds) or None)  # noqa: F821
 write_importance(snakemake.output[0], doc)  # noqa: F821
 log.info("%s %s: impurity ranking %s", doc["run"]["dataset"], doc["run"]["variant"], doc["ranked_impurity"])

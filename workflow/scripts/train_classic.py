@@ -19,7 +19,9 @@ info = train_cell(features, tiles, w.scale, w.classifier, p.classifier_params, p
                   feature_names=data["feature_names"], neighbourhood=data["neighbourhood"],
                   las_codes=p.classes["las_codes"], ignore=p.classes["ignore"],
                   normalisation=data["normalisation"],
-                  run={"dataset": w.dataset, "train_split": data["train_split"],
-                       "neighbourhood": data["neighbourhood"], "class_map": p.classes["class_map"]})
-log.info("%s/%s/%s: %d training points (%s), %.2f s; dropped %s", w.dataset, w.scale, w.classifier,
+                  ground=(snakemake.input.ground or [None])[0], ground_settings=data["ground"],  # noqa: F821
+                  run={"dataset": p.classes["dataset"], "train_split": data["train_split"],
+                       "neighbourhood": data["neighbourhood"], "class_map": p.classes["class_map"],
+                       "setting": data["setting"], "setting_label": data["setting_label"]})
+log.info("%s/%s/%s: %d training points (%s), %.2f s; dropped %s", w.experiment, w.scale, w.classifier,
          info["train_points"], info["class_counts"], info["train_seconds"], info["dropped"])

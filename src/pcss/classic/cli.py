@@ -17,6 +17,9 @@ A model trained with a per-cloud normalisation (experiment option ``normalisatio
 per_cloud_zscore`` or ``per_cloud_minmax``) scales the features with the statistics of IN as a
 whole, as the workflow scaled each split: a point's label then depends on the cloud it is
 labelled in (its extent and its mix of classes), so label whole files, not cut-outs of them.
+A model with ``height_above_ground`` (experiment option ``height: above_ground``) fits a ground
+model to IN as a whole, with the settings it was trained with, as the workflow fitted each
+split's: the same holds (a cut-out without its surrounding ground gets other heights).
 
 Coordinates are taken as metres unless ``--unit`` or ``--to-metres`` says otherwise (the
 model's radii are metres; Autzen's file is in feet: ``--unit foot``). Loading a model
