@@ -63,6 +63,23 @@ classic:
     svm: {loss: hinge}                          # linear SVM by SGD ("SGD" in Tables 2.3-2.6)
     knn: {n_neighbors: 5, weights: distance}    # "weighted in inverse proportion to their distance"
   experiments:
+    # Defaults chosen from measurements across scan parts (benchmarks/chapter2_fidelity.py
+    # prints them), each experiment with the full grid of the other settings as comparison
+    # variants (results under <dataset>+<variant>/, each variant's OA table beside the thesis's
+    # values, and a settings table per test area):
+    # - normalisation: the thesis's "Calculated values are normalized" (2.4.10) read as a
+    #   train-fitted scaler cannot absorb density-dependent shifts between scan parts (trained
+    #   on part3_an, tested on two other parts of the Oakland release: LDA R1 80 %); per-cloud
+    #   z-scores can (96 %). On airborne data, whose parts share one survey's density, per-cloud
+    #   statistics follow the class mix instead: Autzen west -> east, R1..R3, LDA 89-93 %
+    #   train-fitted, 79-84 % per-cloud. So: per_cloud_zscore on Oakland, train on the
+    #   airborne datasets.
+    # - height: above a ground model fitted to each split (pcss.features.ground) rather than
+    #   absolute z. Terrain elevation differs between parts: Oakland part3_an cut with a 10 m
+    #   gap, RF 88.6 -> 99.4 % at R1 (train-fitted), 99.2 -> 99.4 % (per-cloud); Autzen RF
+    #   90.9 -> 91.8 % (R1), 92.4 -> 93.8 % (R1.5), LDA within 0.5 points; the synthetic block's
+    #   test_area2 (ground higher than any in training) RF 80 -> 99.8 % at R1.
+    #
     # 970,000 points drawn at random from the training area (section 2.4.1; its seed is not
     # known: ours is the run's). Which tiles form the training area, Area 1 and Area 2 is not
     # known either (pcss/data/datasets/dublin_city.yaml): the splits are whatever is put in
@@ -72,6 +89,15 @@ classic:
       test: [test_area1, test_area2]
       neighbourhood: r0.5-1-1.5-2-3
       sample: 970000
+      normalisation: train
+      height: above_ground
+      ground: {max_window: 65}     # city blocks: the widest roof without ground beneath it
+      variants: &als_variants
+        thesis_z: {normalisation: train, height: absolute, label: "train-fitted scaling, absolute z (the thesis's reading)"}
+        zscore_z: {normalisation: per_cloud_zscore, height: absolute}
+        minmax_z: {normalisation: per_cloud_minmax, height: absolute}
+        zscore_hag: {normalisation: per_cloud_zscore}
+        minmax_hag: {normalisation: per_cloud_minmax}
     # All of the training part (736,646 points after the class reduction, Table 2.1). R0.5 is
     # not evaluated, as in the thesis ("most of the points in the support of R0.5 did not have
     # sufficient neighboring points", Table 2.5 prints "-").
@@ -81,6 +107,10 @@ classic:
       neighbourhood: r0.5-1-1.5-2-3
       supports: [1, 1.5, 2, 3]
       sample: null
+      normalisation: train
+      height: above_ground
+      ground: {max_window: 65}
+      variants: *als_variants
     # Trained on the training part (33,275 points, Table 2.1), tested on the testing part; the
     # validation part is converted but not used (the thesis used "training and testing parts").
     oakland:
@@ -88,3 +118,11 @@ classic:
       test: [test]
       neighbourhood: r0.5-1-1.5-2-3
       sample: null
+      normalisation: per_cloud_zscore
+      height: above_ground
+      variants:
+        thesis_z: {normalisation: train, height: absolute, label: "train-fitted scaling, absolute z (the thesis's reading)"}
+        train_hag: {normalisation: train}
+        zscore_z: {normalisation: per_cloud_zscore, height: absolute}
+        minmax_z: {normalisation: per_cloud_minmax, height: absolute}
+        minmax_hag: {normalisation: per_cloud_minmax}
