@@ -60,7 +60,10 @@ CHAPTER2_TABLES = ["table_2_3_synthetic_als_test_area1", "f1_synthetic_als_test_
                    "table_2_4_synthetic_als_test_area2", "f1_synthetic_als_test_area2",
                    "table_2_6_autzen_test", "table_2_8_autzen_test", "table_2_9",
                    "points_synthetic_als_test_area1", "points_synthetic_als_test_area2",
-                   "points_autzen_test"]
+                   "points_autzen_test",
+                   # the comparisons: height above ground (synthetic), per-cloud z-scores (Autzen)
+                   "settings_synthetic_als_test_area2", "table_2_4_synthetic_als_test_area2_above_ground",
+                   "settings_autzen_test", "table_2_6_autzen_test_per_cloud"]
 CHAPTER2_FIGURES = ["figure_2_6_synthetic_als_test_area1", "figure_2_7_2_8_synthetic_als_test_area2",
                     "figure_2_10_2_11_autzen_test", "figure_2_12_synthetic_als_test_area1",
                     "figure_2_13_synthetic_als_test_area2", "figure_2_15_autzen_test",
@@ -83,6 +86,12 @@ def test_demo_regenerates_chapter2_tables_and_figures(demo_run):
     assert set(rows) >= {"R1", "R1.5", "R2", "R3"}
     run = [float(rows[s]["RF run"]) for s in ("R1", "R1.5", "R2", "R3")]
     assert max(run) > 80.0, run     # measured: 89-92 % (closing note of issue 4)
+    with open(report / "settings_synthetic_als_test_area2.csv") as fh:
+        oa = {(r["setting"], r["classifier"]): float(r["R1"]) for r in csv.DictReader(fh)}
+    # test_area2's ground lies above all training ground: absolute z misleads the forest, the
+    # height above the fitted ground does not (measured: RF 80 % -> 99.8 % at R1)
+    assert oa[("height above ground", "RF")] >= 95.0, oa
+    assert oa[("height above ground", "RF")] > oa[("default", "RF")], oa
 
 
 @pytest.mark.slow

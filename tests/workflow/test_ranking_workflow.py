@@ -232,6 +232,8 @@ def _feature_set(folder: Path, sizes=(300, 200)) -> Path:
     """Tiles with a core flag and row-aligned feature tables (NaN on the buffer), and their manifest."""
     import pyarrow as pa
 
+    from pcss.features.sets import completeness_record, with_record
+
     pairs = []
     for i, n in enumerate(sizes):
         rng = np.random.default_rng(i)
@@ -239,8 +241,11 @@ def _feature_set(folder: Path, sizes=(300, 200)) -> Path:
         cls = rng.integers(0, 3, n).astype(np.int32)
         feature = np.where(core == 1, cls + rng.normal(0, 0.1, n), np.nan).astype(np.float32)
         tile, feats = folder / f"tile_{i}.parquet", folder / f"feat_{i}.parquet"
-        pq.write_table(pa.table({"x": rng.random(n), "class": cls, "core": core}), tile)
-        pq.write_table(pa.table({"planarity_k100": feature, "index": np.arange(n, dtype=np.float32)}), feats)
+        tile_table = pa.table({"x": rng.random(n), "class": cls, "core": core})
+        pq.write_table(tile_table, tile)
+        table = pa.table({"planarity_k100": feature, "index": np.arange(n, dtype=np.float32)})
+        record = completeness_record(tile_table, tile, "k100-d0.5", ["planarity"], table.column_names)
+        pq.write_table(with_record(table, record), feats)   # as the features job writes them
         pairs.append({"tile": str(tile), "features": str(feats)})
     manifest = folder / "manifest.json"
     manifest.write_text(json.dumps({"tiles": pairs}))
