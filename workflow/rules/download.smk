@@ -2,8 +2,7 @@
 # verified), then extract it into the dataset's raw folder; and the real samples' files, only on
 # the explicit target `snakemake samples` (each pinned to a commit, checked by its sha256).
 # The convert checkpoint waits for the extraction manifests only when the raw files are not
-# already there (common.smk, raw_inputs). The convert checkpoint waits for the
-# extraction manifests only when the raw files are not already there (common.smk, raw_inputs).
+# already there (common.smk, raw_inputs).
 # Offline, or for datasets that need registration, the download job fails with what to fetch
 # and where to put it; `--keep-going` lets every other dataset's jobs run (docs/datasets.md).
 
