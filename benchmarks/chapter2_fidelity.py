@@ -30,9 +30,10 @@ import pyarrow as pa
 from pcss.classic import ORDER, build_classifier, fit_model, point_set, predict, training_set
 from pcss.classic.data import CHAPTER2_FEATURES
 from pcss.classic.normalise import MODES, normalise
+from pcss.datasets.convert import apply_class_map
 from pcss.datasets.registry import load_dataset
 from pcss.features import Neighbourhood, compute_features
-from pcss.features.ground import fit_ground
+from pcss.features.ground import GroundSettings, fit_ground
 from pcss.io import read
 from pcss.results.metrics import confusion_matrix, metrics_dict
 
@@ -40,10 +41,7 @@ GAP = 10.0   # metres between Oakland's two sides
 
 
 def _classes(ds, label):
-    lookup, low = ds.class_map().lookup()
-    label = np.asarray(label, np.int64) - low
-    inside = (label >= 0) & (label < len(lookup))
-    return np.where(inside, lookup[np.clip(label, 0, len(lookup) - 1)], -1).astype(np.int32)
+    return apply_class_map(label, ds.class_map())
 
 
 def _sides(name: str, data: Path):
@@ -97,8 +95,6 @@ def main() -> None:
               for n in CHAPTER2_FEATURES]
     tables = {}
     for side, (xyz, cls) in sides.items():
-        from pcss.features.ground import GroundSettings
-
         ground = fit_ground(xyz, GroundSettings(max_window=args.max_window))
         feats = compute_features(xyz, args.spec, list(CHAPTER2_FEATURES), threads=args.threads)
         feats["height_above_ground"] = ground.height_above(xyz)

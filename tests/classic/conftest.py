@@ -8,6 +8,7 @@ import pyarrow as pa
 import pytest
 
 from pcss.classic.data import CHAPTER2_FEATURES
+from pcss.datasets.convert import apply_class_map
 from pcss.datasets.registry import load_dataset
 from pcss.io import read
 
@@ -21,13 +22,11 @@ def als_scene(tmp_path_factory):
     out = tmp_path_factory.mktemp("scene")
     synthetic.generate_als(synthetic.AlsConfig(length=120.0, width=60.0, density=8.0), 3, out)
     cmap = load_dataset("synthetic_als").class_map()
-    lookup, low = cmap.lookup()
 
     def area(name):
         cloud = read(out / f"{name}.las")
         xyz = np.column_stack([cloud.column(c).to_numpy() for c in "xyz"])
-        label = cloud.column("label").to_numpy().astype(np.int64) - low
-        cls = np.where((label >= 0) & (label < len(lookup)), lookup[np.clip(label, 0, len(lookup) - 1)], -1)
+        cls = apply_class_map(cloud.column("label").to_numpy(), cmap)
         features = pa.table(compute_features(xyz, "r1.5", list(CHAPTER2_FEATURES), threads=2))
         tile = pa.table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "class": cls.astype(np.int32)})
         return cloud, features, tile, xyz

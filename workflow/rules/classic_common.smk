@@ -4,7 +4,7 @@ import dataclasses
 import re
 
 from pcss.classic.classifiers import ORDER as CLASSIC_ORDER
-from pcss.classic.plan import ClassicPlan
+from pcss.classic.plan import ClassicPlan, experiment_name
 from pcss.classic.sizing import job_mem_mb, manifest_data_mb
 from pcss.report.chapter2 import TABLE_KINDS, chapter2_items
 from pcss.report.tables import section_for
@@ -49,7 +49,6 @@ def classic_ground(experiment, split):
     return [GROUND.format(dataset=e.dataset, split=split)] if e.uses_ground else []
 
 
-
 # What each table and figure reads. An area's items: its metrics (all supports × classifiers);
 # a top-down figure also the predictions, in the same order, and the split's manifest (its
 # tiles give coordinates and ground truth); an importance figure its dataset's importances;
@@ -63,7 +62,7 @@ CLASSIC_AREA_METRICS = {
 
 def classic_item_inputs(item):
     """The documents one table or figure reads (see above)."""
-    experiment = item.dataset if item.setting is None else f"{item.dataset}+{item.setting}"
+    experiment = experiment_name(item.dataset, item.setting)
     if item.kind == "times":
         return {"metrics": [m for e in CLASSIC_DEFAULTS for a in e.tests
                             if section_for({"dataset": e.dataset, "split": a}, CLASSIC_SECTIONS)

@@ -19,7 +19,6 @@ knows no paths and nothing of Snakemake. The section's ``report`` settings are t
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
@@ -44,6 +43,11 @@ SETTING_LABELS = {
 SEPARATOR = "+"   # experiment id of a variant: <dataset>+<variant>
 
 
+def experiment_name(dataset: str, setting: str | None = None) -> str:
+    """The id in result paths: the dataset, or <dataset>+<variant>."""
+    return dataset if setting is None else f"{dataset}{SEPARATOR}{setting}"
+
+
 @dataclass(frozen=True)
 class Experiment:
     """One dataset's part of the grid, defaults applied; a variant is one more Experiment of
@@ -66,7 +70,7 @@ class Experiment:
     @property
     def name(self) -> str:
         """The id in result paths: the dataset, or <dataset>+<variant>."""
-        return self.dataset if self.setting is None else f"{self.dataset}{SEPARATOR}{self.setting}"
+        return experiment_name(self.dataset, self.setting)
 
     @property
     def uses_ground(self) -> bool:
@@ -266,13 +270,9 @@ class ClassicPlan:
                                   if e.uses_ground for split in (e.train, *e.tests)))
 
     def ground_settings(self, dataset: str) -> dict[str, float]:
-        """The ground settings of a dataset's splits (one per dataset: its experiments agree)."""
-        found = {json.dumps(e.ground, sort_keys=True) for e in self.experiments.values()
-                 if e.dataset == dataset and e.uses_ground}
-        if len(found) != 1:
-            raise ConfigError(f"{self.where}: classic/experiments/{dataset}: "
-                              f"{'no' if not found else 'differing'} ground settings")
-        return json.loads(found.pop())
+        """The ground settings of a dataset's splits (its variants inherit the experiment's)."""
+        return next(dict(e.ground) for e in self.experiments.values()
+                    if e.dataset == dataset and e.uses_ground)
 
     def area_cells(self, experiment: str, area: str) -> list[tuple[str, str]]:
         """(support, classifier) of one test area of an experiment."""

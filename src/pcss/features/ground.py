@@ -18,8 +18,8 @@ grid of each cell's lowest point, then a terrain raster through the ground cells
    ``dh_max``) is an object: a car, a tree crown, a roof with no ground beneath it in the
    data. An opening leaves a tilted plane unchanged, so sloped terrain stays ground.
 3. The terrain is the linear interpolation (Delaunay, scipy) of the ground cells' lowest points,
-   evaluated on the nodes of the grid, extended by the nearest node outside their hull; heights
-   are z minus the bilinear interpolation of those nodes.
+   evaluated on the nodes of the grid; outside their hull, the least-squares plane through the
+   nearest ground points. Heights are z minus the bilinear interpolation of those nodes.
 
 Why this and not a cloth simulation filter (the ``cloth-simulation-filter`` package): the
 filter works on one value per cell, which a split accumulates tile by tile without holding its

@@ -168,9 +168,9 @@ def item_table(item: ReportItem, metrics: Sequence[Mapping[str, Any]],
     if item.kind == "times":   # the thesis's settings only: variants are compared elsewhere
         default = [m for m in metrics if run_of(m).get("setting") is None]
         return item.title, tables.times_table(default, sections, tables.load_reference("2.9", ref_dir))
-    if item.kind == "settings":
-        group = [m for m in metrics if tables.select([m], item.dataset, item.area,
-                                                      run_of(m).get("setting"))]
+    if item.kind == "settings":   # the default and every variant of one test area
+        group = [m for m in metrics
+                 if (run_of(m)["dataset"], run_of(m).get("split")) == (item.dataset, item.area)]
         return item.title, tables.settings_table(group)
     group = tables.select(metrics, item.dataset, item.area, item.setting)
     if not group:
