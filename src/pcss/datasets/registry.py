@@ -8,6 +8,8 @@ also replace a built-in one.
 A `Dataset` says where a dataset's raw files are, how to read them (``pcss.io`` format and
 options), how to turn native coordinates into metres, which class map turns the dataset's own
 label ids into an experiment's classes, and which files (and regions of them) form each split.
+For spinning-LiDAR frames (kind ``scans``) it may also give the sensor's vertical field of view,
+``projection`` = {"fov_up": deg, "fov_down": deg}, which the range-image stage projects with.
 """
 
 from __future__ import annotations
@@ -95,6 +97,9 @@ class Dataset:
     default_class_map: str
     splits: dict[str, tuple[SplitPart, ...]]
     raw: dict[str, Any] = field(repr=False, default_factory=dict)
+    # kind scans: the vertical field of view in degrees, {"fov_up": ..., "fov_down": ...}; None
+    # where the entry gives none.
+    projection: dict[str, float] | None = None
 
     @property
     def root(self) -> Path:
@@ -198,13 +203,25 @@ def _build(doc: dict, path: Path) -> Dataset:
     if default_map is not None and default_map not in maps:
         raise ConfigError(f"{path}: default_class_map {default_map!r} is not among {sorted(maps)}")
     offset = tuple(float(v) for v in (doc.get("offset") or (0, 0, 0)))
+    projection = _projection(doc.get("projection"), path)
     return Dataset(
         name=doc["name"], kind=doc["kind"], format=doc["format"], location=str(doc["location"]),
         read=dict(doc.get("read") or {}), unit=doc.get("unit", "unknown"),
         to_metres=float(doc.get("to_metres", 1.0)), offset=offset, crs=str(doc.get("crs", "unknown")),
         tiling=dict(doc.get("tiling") or {"mode": "grid", "size": 50, "buffer": 3}),
         classes=classes, class_maps=maps, default_class_map=default_map, splits=splits, raw=doc,
+        projection=projection,
     )
+
+
+def _projection(spec: dict | None, path: Path) -> dict[str, float] | None:
+    """The entry's field of view, checked: fov_down below fov_up (the schema cannot compare)."""
+    if spec is None:
+        return None
+    up, down = float(spec["fov_up"]), float(spec["fov_down"])
+    if not down < up:
+        raise ConfigError(f"{path}: projection fov_down ({down:g}) must be below fov_up ({up:g})")
+    return {"fov_up": up, "fov_down": down}
 
 
 def available(dirs: SearchPath = None) -> list[str]:

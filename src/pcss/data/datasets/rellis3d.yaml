@@ -55,7 +55,12 @@ source:
     whether these are the official pt_*.lst sizes is not confirmed. Labels changed
     2021-06-14 (missing labels fixed); older copies differ. In rellis.yaml the learning_ignore
     name comments are shifted; the numbers are used here. Range-image config: fov +-22.5 deg,
-    64 x 2048 (salsanext_ouster.yml); measured elevation -16.4..+17.0 deg [M].
+    64 x 2048 (salsanext_ouster.yml); measured elevation -16.4..+17.0 deg [M]. The entry's
+    projection is SalsaNext's +-22.5 deg: on the sample frame its 64 spherical rows put each
+    ring in one row, in ring order, but the 64 rings fill only 49 rows (15 rows empty, 15 pairs
+    of rings share a row); a fov of the measured span (+17.3 / -16.7 deg, half a ring spacing
+    beyond the outer rings) gives row = ring for every point. pixel_grid sensor
+    (pcss.range.projection.GridProjection: row = ring) avoids the question [M].
 location: "${PCSS_DATASETS_ROOT}/rellis3d/raw"
 format: kitti
 read:
@@ -65,6 +70,8 @@ to_metres: 1.0
 offset: [0, 0, 0]
 crs: sensor frame
 tiling: {mode: frames}
+# Range-image field of view: SalsaNext's Ouster config (+-22.5 deg); see source notes.
+projection: {fov_up: 22.5, fov_down: -22.5}
 classes:                     # ontology ids (benchmarks/SalsaNext/.../config/labels/rellis.yaml)
   0: void
   1: dirt

@@ -16,7 +16,8 @@ source:
     / 65535 [M]. The grid order was disputed (DATASETS.md [M]: the ring index cycles fastest; the
     sample README: row-major by ring). Measured here on this frame: column-major, point i is
     ring i % 64, column i // 64 (each ring's elevation spreads < 1e-6 deg; grouped row-major a
-    "ring" spreads ~6 deg); see pcss.io.kitti and tests/io.
+    "ring" spreads ~6 deg); see pcss.io.kitti and tests/io. Range-image fov +-22.5 deg as
+    rellis3d (whose notes say what it does to the rows of this frame).
 location: "${PCSS_SHARED_DATA}"
 sample:
   licence: "CC BY-NC-SA 3.0 (non-commercial): fetched from its source, never redistributed by pcss"
@@ -35,6 +36,8 @@ to_metres: 1.0
 offset: [0, 0, 0]
 crs: sensor frame
 tiling: {mode: frames}
+# Range-image field of view: as rellis3d (SalsaNext's Ouster config); see rellis3d's notes.
+projection: {fov_up: 22.5, fov_down: -22.5}
 classes:                     # RELLIS-3D ontology (benchmarks/SalsaNext/.../labels/rellis.yaml)
   0: void                    # 68,284 in this frame
   1: dirt

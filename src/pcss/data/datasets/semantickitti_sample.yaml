@@ -37,6 +37,8 @@ to_metres: 1.0
 offset: [0, 0, 0]
 crs: sensor frame
 tiling: {mode: frames}
+# Range-image field of view of the HDL-64E (PRBonn/lidar-bonnetal arch configs, RangeNet++).
+projection: {fov_up: 3.0, fov_down: -25.0}
 # Raw ids and learning_map: PRBonn/semantic-kitti-api config/semantic-kitti.yaml (the same
 # table as isl-org/Open3D-ML ml3d/datasets/_resources/semantic-kitti.yaml, read here).
 classes:

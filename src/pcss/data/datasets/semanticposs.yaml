@@ -42,7 +42,11 @@ source:
     (learning14 here); its Table 3.7 reports exactly 11 classes (no trashcan, no cone/stone),
     the PCB-RandNet 11-class set in the same order (learning11 here). The thesis builds
     64 x N range images although the sensor has 40 lines. Range-image config (CENet poss.yml):
-    fov +7 / -16 deg, 40 x 1800, max_points 72000.
+    fov +7 / -16 deg, 40 x 1800, max_points 72000. The entry's projection follows the thesis:
+    64 rows over +7 / -16 deg (0.36 deg a row; the 40 beams are about 0.59 deg apart), so
+    about 40 of the 64 rows hold points and the others stay empty (masked pixels). Measured on
+    synthetic 40-beam frames, beams evenly spaced over that fov: 42 rows used, 22 of 64 empty
+    (34 %) [M]; real frames differ where the Pandora's beams are not evenly spaced.
 location: "${PCSS_DATASETS_ROOT}/semanticposs/raw"
 format: kitti
 read: {}                     # points are not stored as a fixed grid; the 40 x 1800 grid is in tag/*.tag
@@ -51,6 +55,8 @@ to_metres: 1.0
 offset: [0, 0, 0]
 crs: sensor frame
 tiling: {mode: frames}
+# Range-image field of view: CENet poss.yml; 64 rows as the thesis (see source notes).
+projection: {fov_up: 7.0, fov_down: -16.0}
 classes:                     # raw ids (Theia-4869/semantic-poss-api and CENet semantic-poss.yaml)
   0: unlabeled
   1: not_know                # CENet only

@@ -21,6 +21,9 @@ to_metres: 1.0
 offset: [0, 0, 0]
 crs: sensor frame
 tiling: {mode: frames}
+# Range-image field of view: FramesConfig's defaults (beams from +3 to -25 deg). config.yaml's
+# synthetic.frames may change fov_up / fov_down: then change this entry with it.
+projection: {fov_up: 3.0, fov_down: -25.0}
 classes:
   0: unclassified
   1: road

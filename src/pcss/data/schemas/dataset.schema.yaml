@@ -57,6 +57,7 @@ properties:
     type: string
     minLength: 1
   tiling: {$ref: "#/$defs/tiling"}
+  projection: {$ref: "#/$defs/projection"}
   classes:
     description: >-
       the dataset's own label ids (the `label` column) -> names. May be empty only where the
@@ -112,7 +113,27 @@ properties:
             url: {type: string, pattern: "^https?://\\S+$"}
             sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
 
+# A sensor's field of view belongs to spinning-LiDAR frames only.
+if: {required: [projection]}
+then:
+  properties:
+    kind: {const: scans}
+
 $defs:
+  projection:
+    description: >-
+      kind scans only: the vertical field of view (degrees) of the spherical range-image
+      projection (pcss.range.projection, thesis eqs. 3.1-3.2 in the RangeNet++ convention):
+      image row 0 looks at fov_up, the last row at fov_down; points outside are clipped into
+      the first or last row. The loader checks fov_down < fov_up. Say in the source notes
+      where the numbers come from (a reference config, or measured elevations).
+    type: object
+    additionalProperties: false
+    required: [fov_up, fov_down]
+    properties:
+      fov_up: {type: number, minimum: -90, maximum: 90}
+      fov_down: {type: number, minimum: -90, maximum: 90}
+
   identifier:
     type: string
     pattern: "^[a-z][a-z0-9_]*$"
