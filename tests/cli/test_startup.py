@@ -56,8 +56,8 @@ def test_the_command_list_names_every_command():
 
 def test_a_features_run_loads_no_scorer_model_or_plotting_library(tmp_path):
     """`pcss features` needs numpy, pyarrow and numba, not the ranking, the classifiers,
-    scikit-learn or matplotlib. (pandas and scipy are still loaded: by the canonical reader's
-    dtype conversion and by numba's own initialisation.)"""
+    scikit-learn or matplotlib. (pandas and scipy are still loaded here: by pyarrow's Parquet
+    reader and by numba's own initialisation.)"""
     import numpy as np
 
     from pcss import io
@@ -70,6 +70,25 @@ def test_a_features_run_loads_no_scorer_model_or_plotting_library(tmp_path):
                               "--features", "planarity"], tmp_path)
     assert out.is_file()
     assert _loaded(modules, ("sklearn", "matplotlib", "pcss.selection", "pcss.classic")) == []
+
+
+def test_a_features_run_from_las_loads_no_pandas(tmp_path):
+    """LAS in, Parquet out: pcss builds its Arrow arrays from numpy and reads them back without
+    pyarrow's pandas shim (``pa.array``, ``to_numpy``, ``pa.table`` import pandas on first use,
+    0.23 s). A Parquet input still loads it (``pq.read_table`` imports pyarrow.dataset)."""
+    import numpy as np
+
+    from pcss import io
+
+    rng = np.random.default_rng(0)
+    src = tmp_path / "cloud.las"
+    io.write(io.make_table({**{c: rng.random(300) for c in "xyz"},
+                            "intensity": rng.integers(0, 100, 300)}), src)
+    out = tmp_path / "features.parquet"
+    modules = _modules_after(["features", str(src), str(out), "--radii", "0.5",
+                              "--features", "planarity", "intensity"], tmp_path)
+    assert out.is_file()
+    assert _loaded(modules, ("pandas",)) == []
 
 
 def test_the_full_parser_is_still_available():

@@ -18,6 +18,7 @@ from pcss.features.compute import compute_features
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
 from pcss.io.atomic import refuse_overwriting_inputs
+from pcss.io.canonical import arrow_array, numpy_values
 from pcss.io.units import UNITS_TO_METRES
 
 
@@ -52,11 +53,11 @@ def run_features(args: argparse.Namespace) -> None:
     except ValueError as exc:
         raise ConfigError(f"--features: {exc}") from None
     cloud = io.read(args.input, args.format)
-    intensity = cloud.column("intensity").to_numpy() if "intensity" in cloud.column_names else None
+    intensity = numpy_values(cloud.column("intensity")) if "intensity" in cloud.column_names else None
     if "intensity" in names and intensity is None:
         raise ConfigError(f"--features intensity: {args.input} has no intensity field")
     scale = UNITS_TO_METRES[args.unit]
-    xyz = np.column_stack([cloud.column(c).to_numpy() for c in "xyz"]) * scale
+    xyz = np.column_stack([numpy_values(cloud.column(c)) for c in "xyz"]) * scale
     offset = np.asarray(io.metadata(cloud).get("offset") or [0.0, 0.0, 0.0], np.float64) * scale
     ground = _ground(xyz + offset) if "height_above_ground" in names else None
     columns: dict = {}
@@ -70,10 +71,11 @@ def run_features(args: argparse.Namespace) -> None:
         from pcss.io.parquet import write_feature_parquet
 
         meta = {"source": str(args.input), "neighbourhoods": [str(s) for s in specs], "features": names}
-        write_feature_parquet(io.with_metadata(pa.table(columns), meta), args.output)
+        table = pa.Table.from_arrays([arrow_array(v) for v in columns.values()], names=list(columns))
+        write_feature_parquet(io.with_metadata(table, meta), args.output)
     else:
         for name, values in columns.items():
-            cloud = cloud.append_column(name, pa.array(values))
+            cloud = cloud.append_column(name, arrow_array(values))
         io.write(cloud, args.output, **_las_options(cloud, args.output))
     print(f"{args.output}: {cloud.num_rows} points, {len(columns)} feature columns")
 
@@ -89,6 +91,6 @@ def _las_options(cloud: pa.Table, output: str) -> dict:
     """Native labels that LAS cannot hold as a classification (Oakland's 1001..1500) stay extra bytes."""
     if io.infer_format(output) != "las" or "label" not in cloud.column_names or "class" in cloud.column_names:
         return {}
-    labels = cloud.column("label").to_numpy()
+    labels = numpy_values(cloud.column("label"))
     fits = labels.size == 0 or (labels.min() >= 0 and labels.max() <= 255)
     return {} if fits else {"classification": None}

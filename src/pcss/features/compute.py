@@ -264,12 +264,13 @@ def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
     spec = Neighbourhood.parse(spec)
     names = registry.resolve(features)
     meta = canonical.metadata(table)
-    xyz = np.column_stack([table.column(c).to_numpy() for c in canonical.COORDINATES])
-    intensity = table.column("intensity").to_numpy() if "intensity" in table.column_names else None
+    xyz = np.column_stack([canonical.numpy_values(table.column(c)) for c in canonical.COORDINATES])
+    intensity = (canonical.numpy_values(table.column("intensity"))
+                 if "intensity" in table.column_names else None)
     offset = meta.get("offset") or [0.0, 0.0, 0.0]
     arrays = compute_features(xyz, spec, names, query_mask, threads, sensor_origin=sensor_origin,
                               intensity=intensity, offset=offset, ground=ground, progress=progress)
-    out = pa.table({k: pa.array(v) for k, v in arrays.items()})
+    out = pa.Table.from_arrays([canonical.arrow_array(v) for v in arrays.values()], names=list(arrays))
     info = {"neighbourhood": spec.to_dict(), "features": names,
             "columns": list(arrays), "covariance_divisor": "n",
             "source": {k: meta.get(k) for k in ("dataset", "source", "unit", "offset", "crs")},

@@ -149,9 +149,7 @@ def write(table: pa.Table, path: str | Path, format: str | None = None, **opts: 
 
 
 def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: str | None) -> pa.Table:
-    import pyarrow as pa
-
-    from pcss.io.canonical import metadata, validate, with_metadata
+    from pcss.io.canonical import arrow_array, metadata, numpy_values, validate, with_metadata
 
     meta = metadata(table)
     if meta.get("source") is None:
@@ -165,8 +163,8 @@ def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: s
         for axis, value in zip("xyz", offset):
             if value:
                 i = table.column_names.index(axis)
-                shifted = table.column(axis).to_numpy() - value
-                table = table.set_column(i, axis, pa.array(shifted, type=pa.float64()))
+                shifted = numpy_values(table.column(axis)) - value
+                table = table.set_column(i, axis, arrow_array(shifted))
         previous = meta.get("offset") or [0.0, 0.0, 0.0]
         meta["offset"] = [p + o for p, o in zip(previous, offset)]
     table = with_metadata(table, meta)

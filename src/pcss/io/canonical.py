@@ -61,6 +61,44 @@ DEFAULT_METADATA: dict[str, Any] = {
 }
 
 
+def arrow_array(values: Any, type: pa.DataType | None = None) -> pa.Array:
+    """A numpy array as an Arrow array (``type``: cast to it first), the same as ``pa.array``.
+
+    A one-dimensional numeric array in native byte order becomes an Arrow array over the same
+    memory (copied first only if not contiguous), without going through ``pa.array``: that
+    imports pandas on its first call in a process, when pandas is installed (0.23 s, measured
+    with ``python -X importtime``, and more memory), which no pcss reader or writer needs.
+    Anything else (booleans, other byte orders, objects) goes to ``pa.array``.
+    """
+    arr = np.asarray(values)
+    if type is not None:
+        arr = arr.astype(np.dtype(type.to_pandas_dtype()), copy=False)
+    if arr.ndim == 1 and arr.dtype.kind in "iuf" and arr.dtype.isnative:
+        arr = np.ascontiguousarray(arr)
+        return pa.Array.from_buffers(pa.from_numpy_dtype(arr.dtype), arr.size,
+                                     [None, pa.py_buffer(arr)])
+    return pa.array(arr, type=type)
+
+
+def numpy_values(column: pa.Array | pa.ChunkedArray) -> np.ndarray:
+    """The values of an Arrow (chunked) array as numpy, as ``to_numpy(zero_copy_only=False)``.
+
+    Numeric columns without nulls come straight from their buffers (a read-only view of a
+    single chunk, as ``to_numpy`` gives): ``to_numpy`` imports pandas on its first call in a
+    process (see ``arrow_array``). Anything else goes to ``to_numpy``.
+    """
+    kind = column.type
+    if not (pa.types.is_integer(kind) or pa.types.is_floating(kind)) or column.null_count:
+        return column.to_numpy(zero_copy_only=False)
+    dtype = np.dtype(kind.to_pandas_dtype())
+    chunks = column.chunks if isinstance(column, pa.ChunkedArray) else [column]
+    parts = [np.frombuffer(c.buffers()[1], dtype, count=len(c), offset=c.offset * dtype.itemsize)
+             for c in chunks if len(c)]
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate(parts) if parts else np.empty(0, dtype)
+
+
 def make_table(columns: Mapping[str, Any], metadata: Mapping[str, Any] | None = None,
                source: Any = None) -> pa.Table:
     """Build a canonical table from arrays, casting known columns to their dtype.
@@ -89,7 +127,7 @@ def make_table(columns: Mapping[str, Any], metadata: Mapping[str, Any] | None = 
 
 def _as_column(name: str, values: Any, source: Any) -> pa.Array:
     if isinstance(values, (pa.Array, pa.ChunkedArray)):
-        values = values.to_numpy(zero_copy_only=False)
+        values = numpy_values(values)
     arr = np.asarray(values)
     if arr.ndim != 1:
         raise CloudFormatError(source, f"column {name!r} is not one-dimensional (shape {arr.shape})")
@@ -97,7 +135,7 @@ def _as_column(name: str, values: Any, source: Any) -> pa.Array:
         raise CloudFormatError(source, f"column {name!r} is not numeric (dtype {arr.dtype})")
     target = COLUMN_TYPES.get(name)
     if target is None:
-        return pa.array(arr)
+        return arrow_array(arr)
     np_target = np.dtype(target.to_pandas_dtype())
     if arr.dtype != np_target and np_target.kind in "iu":
         if arr.dtype.kind == "f" and arr.size and not np.all(np.isfinite(arr)):
@@ -108,7 +146,7 @@ def _as_column(name: str, values: Any, source: Any) -> pa.Array:
         if arr.size and (arr.min() < info.min or arr.max() > info.max):
             raise CloudFormatError(
                 source, f"column {name!r} has values outside {np_target} ({arr.min()}..{arr.max()})")
-    return pa.array(arr.astype(np_target, copy=False), type=target)
+    return arrow_array(arr.astype(np_target, copy=False), target)
 
 
 def validate(table: pa.Table, source: Any = None) -> pa.Table:
@@ -130,7 +168,7 @@ def validate(table: pa.Table, source: Any = None) -> pa.Table:
         if table.column(name).null_count:
             raise CloudFormatError(source, f"column {name!r} has null values")
     for c in COORDINATES:
-        xyz = table.column(c).to_numpy()
+        xyz = numpy_values(table.column(c))
         if xyz.size and not np.all(np.isfinite(xyz)):
             bad = int(np.count_nonzero(~np.isfinite(xyz)))
             raise CloudFormatError(source, f"{bad} point(s) have NaN or infinite {c} coordinates")

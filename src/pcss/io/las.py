@@ -28,7 +28,7 @@ import pyarrow as pa
 from pcss.errors import CloudFormatError
 from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
-from pcss.io.canonical import make_table, metadata
+from pcss.io.canonical import make_table, metadata, numpy_values
 
 # Standard LAS dimensions that are canonical columns under the same name.
 _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red", "green", "blue", "nir")
@@ -263,7 +263,7 @@ def write_las(table: pa.Table, path: str | Path, classification: str | None = "c
     record = laspy.ScaleAwarePointRecord.zeros(table.num_rows, header=header)
     _fill_standard(path, table, record, header, source)
     for name in extras:
-        record[name] = table.column(name).to_numpy()
+        record[name] = numpy_values(table.column(name))
     data = laspy.LasData(header=header, points=record)
     with atomic_path(path) as tmp:
         _write_guard(path, lambda: data.write(str(tmp), do_compress=path.suffix.lower() == ".laz"))
@@ -334,7 +334,7 @@ def _pcss_vlr(meta: dict, source: str | None) -> laspy.VLR:
 
 
 def _scales_offsets(table: pa.Table, las_meta: dict) -> tuple[np.ndarray, np.ndarray]:
-    xyz = [table.column(a).to_numpy() for a in "xyz"]
+    xyz = [numpy_values(table.column(a)) for a in "xyz"]
     if las_meta.get("scales") and las_meta.get("offsets"):
         scales, offsets = np.asarray(las_meta["scales"], float), np.asarray(las_meta["offsets"], float)
         if all(_fits_int32(v, s, o) for v, s, o in zip(xyz, scales, offsets)):
@@ -368,12 +368,12 @@ def _fill_standard(path: Path, table: pa.Table, record, header: laspy.LasHeader,
     fmt = header.point_format
     names = set(fmt.standard_dimension_names)
     for axis, scale, offset in zip("XYZ", header.scales, header.offsets):
-        values = table.column(axis.lower()).to_numpy()
+        values = numpy_values(table.column(axis.lower()))
         record[axis] = np.round((values - offset) / scale).astype(np.int32)
     if source is not None:
         record["classification"] = _fit(path, table, source, fmt, "classification")
     if "scan_angle" in table.column_names:
-        degrees = table.column("scan_angle").to_numpy().astype(np.float64)
+        degrees = numpy_values(table.column("scan_angle")).astype(np.float64)
         dim = "scan_angle" if "scan_angle" in names else "scan_angle_rank"
         raw = degrees / _SCAN_ANGLE_STEP if dim == "scan_angle" else degrees
         record[dim] = _fit(path, table, "scan_angle", fmt, dim, np.round(raw))
@@ -384,7 +384,7 @@ def _fill_standard(path: Path, table: pa.Table, record, header: laspy.LasHeader,
 
 
 def _las_intensity(table: pa.Table) -> np.ndarray:
-    values = table.column("intensity").to_numpy().astype(np.float64)
+    values = numpy_values(table.column("intensity")).astype(np.float64)
     if values.size and not np.array_equal(values, np.round(values)):
         if values.min() >= 0 and values.max() <= 1:  # normalised (e.g. RELLIS /65535)
             values = values * 65535
@@ -395,7 +395,7 @@ def _las_intensity(table: pa.Table) -> np.ndarray:
 def _fit(path: Path, table: pa.Table, column: str, fmt: laspy.PointFormat, dim: str,
          values: np.ndarray | None = None) -> np.ndarray:
     """`values` (default: the column) checked against the LAS dimension's range, as its dtype."""
-    values = table.column(column).to_numpy() if values is None else values
+    values = numpy_values(table.column(column)) if values is None else values
     info = fmt.dimension_by_name(dim)
     if info.kind == laspy.DimensionKind.FloatingPoint:
         return values.astype(np.float64)
