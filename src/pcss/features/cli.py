@@ -13,12 +13,12 @@ import pyarrow as pa
 from tqdm import tqdm
 
 from pcss import io
-from pcss.errors import ConfigError
+from pcss.errors import CloudFormatError, ConfigError
 from pcss.features.compute import compute_features
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
 from pcss.io.atomic import refuse_overwriting_inputs
-from pcss.io.canonical import arrow_array, numpy_values
+from pcss.io.canonical import arrow_array, coordinates, numpy_values
 from pcss.io.units import UNITS_TO_METRES
 
 
@@ -52,13 +52,18 @@ def run_features(args: argparse.Namespace) -> None:
         names = resolve(args.features)
     except ValueError as exc:
         raise ConfigError(f"--features: {exc}") from None
-    cloud = io.read(args.input, args.format)
-    intensity = numpy_values(cloud.column("intensity")) if "intensity" in cloud.column_names else None
+    parquet = _writes_parquet(args.output)
+    if parquet:   # a feature table: the coordinates alone, no table of the cloud (io.read_xyz)
+        xyz, intensity, meta = io.read_xyz(args.input, args.format, intensity="intensity" in names)
+    else:         # the cloud plus the features
+        cloud = io.read(args.input, args.format)
+        xyz, intensity, meta = coordinates(cloud, intensity=True)
     if "intensity" in names and intensity is None:
         raise ConfigError(f"--features intensity: {args.input} has no intensity field")
     scale = UNITS_TO_METRES[args.unit]
-    xyz = np.column_stack([numpy_values(cloud.column(c)) for c in "xyz"]) * scale
-    offset = np.asarray(io.metadata(cloud).get("offset") or [0.0, 0.0, 0.0], np.float64) * scale
+    if scale != 1.0:   # x * 1.0 is x: no copy of the coordinates for metres
+        xyz = xyz * scale
+    offset = np.asarray(meta.get("offset") or [0.0, 0.0, 0.0], np.float64) * scale
     ground = _ground(xyz + offset) if "height_above_ground" in names else None
     columns: dict = {}
     for spec in specs:
@@ -67,7 +72,7 @@ def run_features(args: argparse.Namespace) -> None:
             columns.update(compute_features(xyz, spec, names, threads=args.threads,
                                             intensity=intensity, offset=offset, ground=ground,
                                             progress=bar.update))
-    if io.infer_format(args.output) == "parquet":
+    if parquet:
         from pcss.io.parquet import write_feature_parquet
 
         meta = {"source": str(args.input), "neighbourhoods": [str(s) for s in specs], "features": names}
@@ -77,7 +82,16 @@ def run_features(args: argparse.Namespace) -> None:
         for name, values in columns.items():
             cloud = cloud.append_column(name, arrow_array(values))
         io.write(cloud, args.output, **_las_options(cloud, args.output))
-    print(f"{args.output}: {cloud.num_rows} points, {len(columns)} feature columns")
+    print(f"{args.output}: {len(xyz)} points, {len(columns)} feature columns")
+
+
+def _writes_parquet(output: str) -> bool:
+    """Whether the output is a feature table; an output whose format cannot be told fails
+    where it did, at the write (after the input's own errors)."""
+    try:
+        return io.infer_format(output) == "parquet"
+    except CloudFormatError:
+        return False
 
 
 def _ground(xyz: np.ndarray):

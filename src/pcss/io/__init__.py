@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 from pcss.errors import CloudFormatError
 
 if TYPE_CHECKING:
+    import numpy as np
     import pyarrow as pa
 
     from pcss.io.canonical import concat, make_table, metadata, update_metadata, validate, with_metadata
@@ -31,7 +32,7 @@ if TYPE_CHECKING:
 # FORMATS, say, in the command line's parser) loads neither numpy nor pyarrow.
 _CANONICAL = ("make_table", "metadata", "update_metadata", "with_metadata", "validate", "concat")
 
-__all__ = ["read", "write", "iter_chunks", "infer_format", "write_errors", "FORMATS",
+__all__ = ["read", "read_xyz", "write", "iter_chunks", "infer_format", "write_errors", "FORMATS",
            "make_table", "metadata", "update_metadata", "with_metadata", "validate", "concat"]
 
 # format name -> (module, file suffixes). Suffix matching is on the lower-cased full name.
@@ -100,16 +101,37 @@ def _function(fmt: str, prefix: str, path: Any) -> Callable | None:
     return getattr(module, f"{prefix}_{fmt}", None)
 
 
-def read(path: str | Path, format: str | None = None, *, offset: Sequence[float] | None = None,
-         unit: str | None = None, **spec: Any) -> pa.Table:
-    """Read any supported point cloud file into a canonical table (see module docstring)."""
+def _located(path: str | Path, format: str | None, prefix: str) -> tuple[Path, str, Callable | None]:
+    """The existing file, its format and the format's ``<prefix>_<fmt>`` function (or None)."""
     path = Path(path)
     if not path.is_file():
         raise CloudFormatError(path, "file does not exist")
     fmt = format or infer_format(path)
-    reader = _function(fmt, "read", path)
+    return path, fmt, _function(fmt, prefix, path)
+
+
+def read(path: str | Path, format: str | None = None, *, offset: Sequence[float] | None = None,
+         unit: str | None = None, **spec: Any) -> pa.Table:
+    """Read any supported point cloud file into a canonical table (see module docstring)."""
+    path, fmt, reader = _located(path, format, "read")
     table = reader(path, **spec)
     return _finish(table, path, offset, unit)
+
+
+def read_xyz(path: str | Path, format: str | None = None, *,
+             intensity: bool = False) -> tuple[np.ndarray, np.ndarray | None, dict[str, Any]]:
+    """``read``'s coordinates as one (N, 3) float64 array, its intensity (float32; None if not
+    asked for or the cloud has none) and its metadata, with ``read``'s checks and errors.
+
+    Formats with an ``xyz_<fmt>`` reader (LAS/LAZ) build no table (for ``pcss features``,
+    which needs nothing else); the others are read whole.
+    """
+    path, fmt, direct = _located(path, format, "xyz")
+    if direct is not None:
+        return direct(path, intensity)
+    from pcss.io.canonical import coordinates
+
+    return coordinates(read(path, fmt), intensity)
 
 
 def iter_chunks(path: str | Path, format: str | None = None, chunk_points: int = 1_000_000, *,
@@ -120,11 +142,7 @@ def iter_chunks(path: str | Path, format: str | None = None, chunk_points: int =
     Formats with a streaming reader (LAS/LAZ) never hold the whole file; the others are read
     whole and sliced (their files are small enough: text and PLY tiles, single scans).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise CloudFormatError(path, "file does not exist")
-    fmt = format or infer_format(path)
-    streamer = _function(fmt, "iter", path)
+    path, fmt, streamer = _located(path, format, "iter")
     if streamer is not None:
         for chunk in streamer(path, chunk_points, **spec):
             yield _finish(chunk, path, offset, unit)

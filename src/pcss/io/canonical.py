@@ -167,16 +167,28 @@ def validate(table: pa.Table, source: Any = None) -> pa.Table:
             raise CloudFormatError(source, f"column {name!r} has non-numeric dtype {actual}")
         if table.column(name).null_count:
             raise CloudFormatError(source, f"column {name!r} has null values")
-    for c in COORDINATES:
-        xyz = numpy_values(table.column(c))
-        if xyz.size and not np.all(np.isfinite(xyz)):
-            bad = int(np.count_nonzero(~np.isfinite(xyz)))
-            raise CloudFormatError(source, f"{bad} point(s) have NaN or infinite {c} coordinates")
+    check_coordinates([numpy_values(table.column(c)) for c in COORDINATES], source)
     meta = metadata(table)
     if "points" in meta and meta["points"] != table.num_rows:
         raise CloudFormatError(
             source, f"length mismatch: metadata says {meta['points']} points, table has {table.num_rows} rows")
     return table
+
+
+def coordinates(table: pa.Table, intensity: bool = False) -> tuple[np.ndarray, np.ndarray | None,
+                                                                   dict[str, Any]]:
+    """x, y, z as one (N, 3) float64 array, the intensities (if asked for and present, else
+    None) and the metadata of a canonical table."""
+    values = numpy_values(table.column("intensity")) if intensity and "intensity" in table.column_names else None
+    return np.column_stack([numpy_values(table.column(c)) for c in COORDINATES]), values, metadata(table)
+
+
+def check_coordinates(xyz, source: Any = None) -> None:
+    """CloudFormatError naming ``source`` if the x, y or z values hold NaN or infinities."""
+    for c, values in zip(COORDINATES, xyz):
+        if values.size and not np.all(np.isfinite(values)):
+            bad = int(np.count_nonzero(~np.isfinite(values)))
+            raise CloudFormatError(source, f"{bad} point(s) have NaN or infinite {c} coordinates")
 
 
 def metadata(table: pa.Table) -> dict[str, Any]:

@@ -28,7 +28,8 @@ import pyarrow as pa
 from pcss.errors import CloudFormatError
 from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
-from pcss.io.canonical import make_table, metadata, numpy_values
+from pcss.io.canonical import (COLUMN_TYPES, DEFAULT_METADATA, check_coordinates, coordinates,
+                                make_table, metadata, numpy_values)
 
 # Standard LAS dimensions that are canonical columns under the same name.
 _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red", "green", "blue", "nir")
@@ -50,12 +51,36 @@ _LINEAR_UNITS_KEY = 3076
 def read_las(path: str | Path, **spec: Any) -> pa.Table:
     """Read a whole LAS/LAZ file into a canonical table."""
     path = Path(path)
-    _no_options(path, spec)
-    with _open(path) as reader:
-        header = reader.header
-        _check_size(path, header)
-        points = _guard(path, lambda: reader.read_points(header.point_count))
-        return _table(path, header, points)
+    header, points = _read_all(path, spec)
+    return _table(path, header, points)
+
+
+def xyz_las(path: str | Path, intensity: bool = False,
+            **spec: Any) -> tuple[np.ndarray, np.ndarray | None, dict[str, Any]]:
+    """``read_las``'s x, y, z as one (N, 3) float64 array, its intensity (float32; None if not
+    asked for or not in the point format) and its metadata, without building the table.
+
+    The values, checks and errors are ``read_las``'s: a file with a column whose canonical
+    check could fail (extra bytes under a canonical or the classification's name) is read
+    through ``read_las``. Saves the table's columns and their conversions (``pcss features``).
+    """
+    path = Path(path)
+    header, points = _read_all(path, spec)
+    stored = _stored(header)
+    name = stored.get("classification", "label")
+    extras = _extra_columns(points, header.point_format)
+    if name not in (None, "", "label", "class") or any(e in COLUMN_TYPES or e == name for e in extras):
+        return coordinates(_table(path, header, points), intensity)
+    xyz = np.empty((len(points), 3))
+    for i, axis in enumerate("xyz"):
+        xyz[:, i] = _scaled(points, axis)
+    check_coordinates(xyz.T, path)
+    wanted = intensity and "intensity" in header.point_format.standard_dimension_names
+    values = np.asarray(points["intensity"]).astype(COLUMN_TYPES["intensity"].to_pandas_dtype()) \
+        if wanted else None
+    meta = {**DEFAULT_METADATA, **_metadata(path, header, stored.get("metadata", {})),
+            "points": len(points)}
+    return xyz, values, meta
 
 
 def iter_las(path: str | Path, chunk_points: int, **spec: Any) -> Iterator[pa.Table]:
@@ -70,6 +95,15 @@ def iter_las(path: str | Path, chunk_points: int, **spec: Any) -> Iterator[pa.Ta
             if points is None:
                 return
             yield _table(path, reader.header, points)
+
+
+def _read_all(path: Path, spec: dict) -> tuple[laspy.LasHeader, Any]:
+    """The header and every point of a LAS/LAZ file (checked: options, size, readability)."""
+    _no_options(path, spec)
+    with _open(path) as reader:
+        header = reader.header
+        _check_size(path, header)
+        return header, _guard(path, lambda: reader.read_points(header.point_count))
 
 
 def _no_options(path: Path, spec: dict) -> None:
@@ -128,7 +162,7 @@ def _table(path: Path, header: laspy.LasHeader, points) -> pa.Table:
 
 def _standard_columns(points, fmt: laspy.PointFormat) -> dict[str, np.ndarray]:
     names = set(fmt.standard_dimension_names)
-    columns = {axis: np.asarray(getattr(points, axis), dtype=np.float64) for axis in "xyz"}
+    columns = {axis: _scaled(points, axis) for axis in "xyz"}
     for name in _DIRECT:
         if name in names:
             columns[name] = np.asarray(points[name])
@@ -137,6 +171,11 @@ def _standard_columns(points, fmt: laspy.PointFormat) -> dict[str, np.ndarray]:
     elif "scan_angle_rank" in names:
         columns["scan_angle"] = np.asarray(points["scan_angle_rank"])
     return columns
+
+
+def _scaled(points, axis: str) -> np.ndarray:
+    """The coordinate ``axis`` in the file's unit: laspy's integer * scale + offset, float64."""
+    return np.asarray(getattr(points, axis), dtype=np.float64)
 
 
 def _extra_columns(points, fmt: laspy.PointFormat) -> dict[str, np.ndarray]:
