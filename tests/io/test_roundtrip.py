@@ -185,6 +185,27 @@ def test_parquet_roundtrip(autzen, kitti, tmp_path):
         assert {**io.metadata(back), "source": None} == {**io.metadata(table), "source": None}
 
 
+def test_feature_parquet_roundtrip(tmp_path):
+    """Feature tables: the same values (NaN included) and metadata back; no column statistics."""
+    import pyarrow.parquet as pq
+
+    from pcss.io.parquet import write_feature_parquet
+
+    rng = np.random.default_rng(2)
+    values = rng.random(1000).astype(np.float32)
+    values[::7] = np.nan
+    table = io.with_metadata(pa.table({"planarity_r1": values, "neighbours_r1": rng.integers(0, 99, 1000,
+                                                                                           dtype=np.int32)}),
+                             {"features": ["planarity"]})
+    write_feature_parquet(table, tmp_path / "f.parquet")
+    back = pq.read_table(tmp_path / "f.parquet")
+    assert back.schema == table.schema and io.metadata(back) == io.metadata(table)
+    for name in table.column_names:
+        assert np.array_equal(back.column(name).to_numpy(), table.column(name).to_numpy(), equal_nan=True)
+    columns = pq.ParquetFile(tmp_path / "f.parquet").metadata.row_group(0)
+    assert all(columns.column(i).statistics is None for i in range(columns.num_columns))
+
+
 # ----------------------------------------------------------------------------- across formats
 
 def test_text_into_ply_and_las(shared_data, tmp_path):

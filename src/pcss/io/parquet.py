@@ -40,7 +40,9 @@ def write_feature_parquet(table: pa.Table, path: str | Path) -> None:
     do not) and compressed with LZ4. On 990,000 points x 50 columns (45 float32 features, 5
     int32 counts) this wrote in 0.65 s / 125 MB against 2.4 s / 146 MB for zstd with
     dictionaries (zstd level 1 on the same encoding: 1.06 s / 118 MB; no compression: 0.57 s /
-    198 MB) - see benchmarks/features_speed.py, end-to-end case.
+    198 MB) - see benchmarks/features_speed.py, end-to-end case. No column statistics (min /
+    max per row group, for skipping row groups by value: nothing filters per-point features
+    by value, and a feature table is mostly one row group): 0.42 -> 0.29 s on that table.
     """
     for field in table.schema:
         if not (pa.types.is_integer(field.type) or pa.types.is_floating(field.type)):
@@ -48,4 +50,4 @@ def write_feature_parquet(table: pa.Table, path: str | Path) -> None:
     floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
     with atomic_path(path) as tmp, write_errors(path, "Parquet"):
         pq.write_table(table, tmp, compression="lz4", use_dictionary=False,
-                       use_byte_stream_split=floats or False)
+                       use_byte_stream_split=floats or False, write_statistics=False)
