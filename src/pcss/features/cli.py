@@ -7,6 +7,8 @@ this module runs the command.
 from __future__ import annotations
 
 import argparse
+import importlib
+import sys
 
 import numpy as np
 import pyarrow as pa
@@ -46,6 +48,7 @@ def _spec(option: str, make, *values) -> Neighbourhood:
 
 
 def run_features(args: argparse.Namespace) -> None:
+    _numba_without_blas()
     refuse_overwriting_inputs(args.output, args.input)
     specs = specs_from_args(args)
     try:
@@ -83,6 +86,22 @@ def run_features(args: argparse.Namespace) -> None:
             cloud = cloud.append_column(name, arrow_array(values))
         io.write(cloud, args.output, **_las_options(cloud, args.output))
     print(f"{args.output}: {len(xyz)} points, {len(columns)} feature columns")
+
+
+def _numba_without_blas() -> None:
+    """numba's first compile or cache load in a process imports ``numba.np.arraymath``, which
+    imports scipy.linalg only to learn whether BLAS is there (for np.correlate / np.convolve):
+    0.14-0.22 s, about a third of the kernels' first call (measured in fresh processes). The
+    kernels use no BLAS, so the ``pcss features`` process lets that check fail; scipy stays
+    importable as before. Not done in the library: another numba function of the same process
+    would lose BLAS there."""
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg.cython_blas" in sys.modules:
+        return
+    sys.modules["scipy.linalg.cython_blas"] = None   # importing it raises ImportError
+    try:
+        importlib.import_module("numba.np.arraymath")
+    finally:
+        del sys.modules["scipy.linalg.cython_blas"]
 
 
 def _writes_parquet(output: str) -> bool:
