@@ -1,9 +1,9 @@
 """Public entry points: ``compute_features`` (arrays) and ``feature_table`` (pyarrow).
 
-Flow: centre the coordinates (subtract the cloud's minimum in float64), sort them into a
-column grid once, then for chunks of query points compute primitives with one neighbour
-search per point (all scales at once) and write the float32 features of each chunk straight
-into the output. Memory is the output (4 bytes per value) plus about 70 bytes per point, and
+Flow: sort the points into a column grid once, centred (the cloud's minimum subtracted in
+float64), then for chunks of query points compute primitives with one neighbour search per
+point (all scales at once) and write the float32 features of each chunk straight into the
+output. Memory is the output (4 bytes per value) plus about 70 bytes per point, and
 the primitives of one chunk.
 """
 
@@ -82,23 +82,28 @@ def search_plan(c: np.ndarray, spec: Neighbourhood) -> tuple[float, bool]:
     the columns' z-slices) pays where a point has hundreds of neighbours; sparser clouds
     gather the neighbours row by row into a buffer first.
     """
+    return _plan(c[:: max(1, c.shape[0] // 100_000)], c.shape[0], c.max(axis=0), spec)
+
+
+def _plan(sample: np.ndarray, n: int, top: np.ndarray, spec: Neighbourhood) -> tuple[float, bool]:
+    """``search_plan`` from every k-th centred point (k = max(1, n // 100,000)), the number of
+    points n and the centred maximum ``top``."""
     d = spec.distance
-    per_area = _points_per_area(c, d)
+    per_area = _points_per_area(sample, n, d)
     expected = per_area * math.pi * d * d      # neighbours of a point on a surface
     if spec.kind == "knn" and per_area > 0:
         d = min(d, math.sqrt(spec.count / (math.pi * per_area)))
-    extent = c.max(axis=0)[:2]
-    smallest = math.sqrt(float(extent[0] + 1e-9) * float(extent[1] + 1e-9) / (2.0 * len(c)))
+    smallest = math.sqrt(float(top[0] + 1e-9) * float(top[1] + 1e-9) / (2.0 * n))
     return max(0.5 * d, smallest, 1e-6), spec.kind == "radius" and expected > 300
 
 
-def _points_per_area(c: np.ndarray, cell: float) -> float:
-    """Points per m² in x, y around a typical point (point-weighted, from a sample)."""
-    sample = c[:: max(1, c.shape[0] // 100_000)]
+def _points_per_area(sample: np.ndarray, n: int, cell: float) -> float:
+    """Points per m² in x, y around a typical point (point-weighted) of a cloud of n points,
+    from a sample of its centred points."""
     ix = np.floor(sample[:, 0] / cell).astype(np.int64)
     iy = np.floor(sample[:, 1] / cell).astype(np.int64)
     counts = np.unique(iy * (int(ix.max()) + 1) + ix, return_counts=True)[1].astype(np.float64)
-    scale = c.shape[0] / sample.shape[0]
+    scale = n / sample.shape[0]
     return float((counts ** 2).sum() / counts.sum()) * scale / (cell * cell)
 
 
@@ -119,12 +124,14 @@ class _Search:
 
     def __init__(self, xyz: np.ndarray, spec: Neighbourhood, sensor_origin):
         self.spec = spec
+        xyz = np.ascontiguousarray(xyz)
         self.shift = xyz.min(axis=0)
-        c = xyz - self.shift
-        self.h, self.direct = search_plan(c, spec)
+        n, step = xyz.shape[0], max(1, xyz.shape[0] // 100_000)
+        top = xyz.max(axis=0) - self.shift   # (xyz - shift).max(axis=0): rounding is monotonic
+        self.h, self.direct = _plan(xyz[::step] - self.shift, n, top, spec)
         self.order, self.xs, self.ys, self.zs, self.start, self.nx, self.ny = \
-            kernels.build_grid(c, self.h)
-        self.span = float(np.linalg.norm(c.max(axis=0))) + self.h
+            kernels.build_grid(xyz, self.shift, self.h)
+        self.span = float(np.linalg.norm(top)) + self.h
         self.origin = np.asarray(sensor_origin, np.float64) - self.shift
         self.radii = np.asarray(spec.radii, np.float64)
 
@@ -151,8 +158,8 @@ def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress=None)
     qpos, perm = _query_order(search.order, qidx)
     search.order = None
     nq, ns = qpos.size, len(spec.scales)
-    counts = np.empty((ns, nq), np.int32)
-    feats = np.empty((len(nbhd) * ns, nq), np.float32)
+    rows = np.empty((ns + len(nbhd) * ns, nq), np.int32)   # counts, then features' float32 bits
+    counts, feats = rows[:ns], rows[ns:].view(np.float32)
     cols = _columns_table(spec, nbhd, 0)
     prim = np.empty((min(CHUNK, nq), ns, kernels.NP))
     rough, zrange = "roughness" in nbhd, "height_difference" in nbhd
@@ -164,8 +171,7 @@ def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress=None)
         registry.evaluate(P, cols, registry.MIN_NEIGHBOURS, feats, t0)
         if progress is not None:
             progress(part.size)
-    kernels.unpermute_rows(counts, perm, numba.get_num_threads())   # spatial -> input order
-    kernels.unpermute_rows(feats, perm, numba.get_num_threads())
+    kernels.unpermute_rows(rows, perm, numba.get_num_threads())   # spatial -> input order
     return counts, feats
 
 

@@ -7,9 +7,9 @@ below); the features are functions of the primitives (``registry.py``). Design:
   each column, by z (``build_grid``). A query visits the columns whose footprint meets its
   sphere and, by binary search on z, only the z-slice the sphere can reach. Work is per
   query point, in parallel blocks (``prange``); memory is a small buffer per thread.
-- Coordinates are centred by the caller (the cloud's minimum subtracted in float64), and all
-  sums are taken over offsets *from the query point* (|d| <= search distance), so the
-  covariance ``S2/n - m m^T`` has no cancellation from large coordinates (UTM offsets).
+- Coordinates are centred (the cloud's minimum subtracted in float64, as the grid is
+  built), and all sums are taken over offsets *from the query point* (|d| <= search
+  distance), so the covariance ``S2/n - m m^T`` has no cancellation from large coordinates (UTM offsets).
 - Several radii cost one search at the largest: sparse clouds keep the neighbours of the
   largest sphere in a buffer and take one vectorised masked pass per radius; dense clouds
   (hundreds of neighbours) take the masked passes straight over the column slices.
@@ -168,68 +168,81 @@ def _counting_sort(keys, nkeys):
 
 
 @nb.njit(parallel=True, **_JIT)
-def _sort_columns_by_z(order, start, z):
-    """Within each column, reorder ``order`` by z (stable); blocks of columns per task."""
+def _sort_columns_by_z(order, start, xyz, z0):
+    """Within each column, reorder ``order`` by the centred z (z - z0; stable), blocks of
+    columns per task."""
     ncol, block = start.size - 1, 4096
     for g in nb.prange((ncol + block - 1) // block):
         for c in range(g * block, min((g + 1) * block, ncol)):
             a, b = start[c], start[c + 1]
             if b - a > 1:
                 seg = order[a:b].copy()
-                idx = np.argsort(z[seg], kind="mergesort")
+                idx = np.argsort(xyz[seg, 2] - z0, kind="mergesort")
                 order[a:b] = seg[idx]
 
 
-def build_grid(c: np.ndarray, h: float):
-    """Sort centred points (N, 3; all >= 0) into columns of size h.
+def build_grid(xyz: np.ndarray, shift: np.ndarray, h: float):
+    """Sort the points (N, 3), centred by subtracting ``shift`` (their minimum, so that every
+    centred coordinate is >= 0), into columns of size h.
 
     Returns (order, xs, ys, zs, start, nx, ny): ``order[j]`` is the input index of sorted point
-    j, ``xs/ys/zs`` the sorted coordinates (contiguous), and column ``iy * nx + ix`` holds
-    sorted points ``start[col]:start[col + 1]``, ascending in z.
+    j, ``xs/ys/zs`` its centred coordinates (contiguous), and column ``iy * nx + ix`` holds
+    sorted points ``start[col]:start[col + 1]``, ascending in z. The centred coordinates are
+    computed where they are used (the same float64 differences as ``xyz - shift``), not held
+    as a copy of the cloud.
     """
-    top = c.max(axis=0)
+    top = xyz.max(axis=0) - shift     # (xyz - shift).max(axis=0): rounding is monotonic
     nx, ny = int(math.floor(top[0] / h)) + 1, int(math.floor(top[1] / h)) + 1
-    order, start = _counting_sort(_column_keys(c, h, nx), nx * ny)
-    _sort_columns_by_z(order, start, c[:, 2])
-    xs, ys, zs = _gather_sorted(c, order)
+    order, start, xs, ys, zs = _grid(xyz, shift, h, nx, nx * ny)
     return order, xs, ys, zs, start, nx, ny
 
 
+@nb.njit(**_JIT)
+def _grid(xyz, shift, h, nx, ncol):
+    """build_grid's arrays in one compiled call (one cache load for the four steps)."""
+    order, start = _counting_sort(_column_keys(xyz, shift, h, nx), ncol)
+    _sort_columns_by_z(order, start, xyz, shift[2])
+    xs, ys, zs = _gather_sorted(xyz, shift, order)
+    return order, start, xs, ys, zs
+
+
 @nb.njit(parallel=True, **_JIT)
-def _column_keys(c, h, nx):
-    keys = np.empty(c.shape[0], np.int64)
-    for i in nb.prange(c.shape[0]):
-        keys[i] = int(math.floor(c[i, 1] / h)) * nx + int(math.floor(c[i, 0] / h))
+def _column_keys(xyz, shift, h, nx):
+    keys = np.empty(xyz.shape[0], np.int64)
+    for i in nb.prange(xyz.shape[0]):
+        keys[i] = (int(math.floor((xyz[i, 1] - shift[1]) / h)) * nx
+                   + int(math.floor((xyz[i, 0] - shift[0]) / h)))
     return keys
 
 
 @nb.njit(parallel=True, **_JIT)
-def _gather_sorted(c, order):
+def _gather_sorted(xyz, shift, order):
     xs, ys, zs = np.empty(order.size), np.empty(order.size), np.empty(order.size)
     for j in nb.prange(order.size):
         i = order[j]
-        xs[j], ys[j], zs[j] = c[i, 0], c[i, 1], c[i, 2]
+        xs[j], ys[j], zs[j] = xyz[i, 0] - shift[0], xyz[i, 1] - shift[1], xyz[i, 2] - shift[2]
     return xs, ys, zs
 
 
 @nb.njit(parallel=True, **_JIT)
-def _unpermute_group(rows, perm, first, tmp):
-    for g in nb.prange(min(tmp.shape[0], rows.shape[0] - first)):
-        row, buf = rows[first + g], tmp[g]
-        buf[:] = row
-        for t in range(perm.size):
-            row[perm[t]] = buf[t]
+def _unpermute(rows, perm, tmp):
+    for g in nb.prange(tmp.shape[0]):   # task g: rows g, g + T, g + 2T... through tmp[g]
+        buf = tmp[g]
+        for r in range(g, rows.shape[0], tmp.shape[0]):
+            row = rows[r]
+            buf[:] = row
+            for t in range(perm.size):
+                row[perm[t]] = buf[t]
 
 
 def unpermute_rows(rows: np.ndarray, perm: np.ndarray, threads: int) -> None:
     """In place, for each row: the value at column t moves to column perm[t].
 
-    Rows go ``threads`` at a time through one preallocated buffer per thread (allocating a
-    copy per row fragments the heap: up to hundreds of MB more peak memory).
+    One parallel call, ``threads`` tasks, each through one preallocated row buffer
+    (allocating a copy per row fragments the heap: up to hundreds of MB more peak memory).
     """
-    tmp = np.empty((max(1, threads), rows.shape[1]), rows.dtype)
-    for first in range(0, rows.shape[0], tmp.shape[0]):
-        _unpermute_group(rows, perm, first, tmp)
+    tmp = np.empty((max(1, min(threads, rows.shape[0])), rows.shape[1]), rows.dtype)
+    _unpermute(rows, perm, tmp)
 
 
 @nb.njit(**_INLINE)
