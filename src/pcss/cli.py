@@ -9,6 +9,7 @@ command line; the others are listed by name and help only.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 from typing import Callable, Sequence
@@ -148,8 +149,24 @@ def _named(argv: Sequence[str]) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    own = argv is None   # this process's own command line (the console script, python -m)
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(_named(argv)).parse_args(argv)
+    try:
+        return _run(args)
+    finally:
+        if own and args.command in _FROZEN_AT_EXIT:
+            gc.freeze()
+
+
+# After these commands the interpreter's teardown would scan every object left (numba's
+# compiled libraries and typing tables: some 120,000 after `pcss features`) in its garbage
+# collections: 0.2 s of a features run, 0.03 s once they are frozen (measured on a 2,000-point
+# LAS). Only the process's own command line: a caller of main() keeps its collector as it was.
+_FROZEN_AT_EXIT = ("features",)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         args.run(args)
     except (CloudFormatError, ConfigError) as exc:

@@ -92,6 +92,29 @@ def test_a_features_run_from_las_loads_no_pandas_or_scipy_linalg(tmp_path):
     assert _loaded(modules, ("pandas", "scipy.linalg")) == []
 
 
+def test_features_freezes_the_collector_for_the_teardown_of_its_own_process_only(tmp_path):
+    """`pcss features` as a process freezes what it holds before the interpreter's teardown
+    (whose collections would scan it all: 0.2 s); main() called in a process leaves it."""
+    import gc
+
+    import numpy as np
+
+    from pcss import io
+    from pcss.cli import main
+
+    src, out = tmp_path / "cloud.las", tmp_path / "features.parquet"
+    io.write(io.make_table({c: np.random.default_rng(0).random(200) for c in "xyz"}), src)
+    args = ["features", str(src), str(out), "--radii", "0.5", "--features", "planarity"]
+    code = ("import gc, sys\nfrom pcss.cli import main\n"
+            f"sys.argv = ['pcss', *{args!r}]\n"
+            "assert main() == 0\nprint(gc.get_freeze_count())\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout.split()[-1]) > 0
+    before = gc.get_freeze_count()
+    assert main(args) == 0 and gc.get_freeze_count() == before
+
+
 def test_the_full_parser_is_still_available():
     """build_parser() without arguments builds every sub-parser, as before."""
     from pcss.cli import build_parser
