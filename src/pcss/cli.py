@@ -151,19 +151,26 @@ def _named(argv: Sequence[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     own = argv is None   # this process's own command line (the console script, python -m)
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(_named(argv)).parse_args(argv)
+    named = _named(argv)
+    collector = own and bool(set(named) & set(_FEW_COLLECTIONS))
+    if collector:
+        gc.set_threshold(*_THRESHOLDS)
+    args = build_parser(named).parse_args(argv)
     try:
         return _run(args)
     finally:
-        if own and args.command in _FROZEN_AT_EXIT:
+        if collector:
             gc.freeze()
 
 
-# After these commands the interpreter's teardown would scan every object left (numba's
-# compiled libraries and typing tables: some 120,000 after `pcss features`) in its garbage
-# collections: 0.2 s of a features run, 0.03 s once they are frozen (measured on a 2,000-point
-# LAS). Only the process's own command line: a caller of main() keeps its collector as it was.
-_FROZEN_AT_EXIT = ("features",)
+# Commands whose process runs with few garbage collections: numba's import, initialisation and
+# cache loads make some 120,000 long-lived objects, which Python's default thresholds (700, 10,
+# 10) scan 273 times in a features run (0.10-0.15 s; 0.03 s with these thresholds, one
+# collection, the same peak memory; a first run that compiles the kernels: 1.0 -> 0.4 s, +15 MB),
+# and the interpreter's teardown scans once more unless they are frozen at the end (0.20-0.26 s
+# -> 0.03 s). Only for the process's own command line: a caller of main() keeps its collector.
+_FEW_COLLECTIONS = ("features",)
+_THRESHOLDS = (100_000, 50, 50)
 
 
 def _run(args: argparse.Namespace) -> int:

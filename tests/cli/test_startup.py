@@ -92,9 +92,10 @@ def test_a_features_run_from_las_loads_no_pandas_or_scipy_linalg(tmp_path):
     assert _loaded(modules, ("pandas", "scipy.linalg")) == []
 
 
-def test_features_freezes_the_collector_for_the_teardown_of_its_own_process_only(tmp_path):
-    """`pcss features` as a process freezes what it holds before the interpreter's teardown
-    (whose collections would scan it all: 0.2 s); main() called in a process leaves it."""
+def test_features_collects_less_in_its_own_process_only(tmp_path):
+    """`pcss features` as a process collects garbage rarely (numba's 120,000 long-lived objects
+    were scanned 273 times: 0.1 s) and freezes what it holds before the interpreter's teardown
+    (whose collections would scan it all: 0.2 s); main() called in a process leaves both."""
     import gc
 
     import numpy as np
@@ -107,12 +108,13 @@ def test_features_freezes_the_collector_for_the_teardown_of_its_own_process_only
     args = ["features", str(src), str(out), "--radii", "0.5", "--features", "planarity"]
     code = ("import gc, sys\nfrom pcss.cli import main\n"
             f"sys.argv = ['pcss', *{args!r}]\n"
-            "assert main() == 0\nprint(gc.get_freeze_count())\n")
+            "assert main() == 0\nprint(gc.get_freeze_count(), gc.get_threshold()[0])\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert int(proc.stdout.split()[-1]) > 0
-    before = gc.get_freeze_count()
-    assert main(args) == 0 and gc.get_freeze_count() == before
+    frozen, threshold = map(int, proc.stdout.split()[-2:])
+    assert frozen > 0 and threshold > 700
+    before = gc.get_freeze_count(), gc.get_threshold()
+    assert main(args) == 0 and (gc.get_freeze_count(), gc.get_threshold()) == before
 
 
 def test_the_full_parser_is_still_available():
