@@ -72,11 +72,12 @@ def test_a_features_run_loads_no_scorer_model_or_plotting_library(tmp_path):
     assert _loaded(modules, ("sklearn", "matplotlib", "pcss.selection", "pcss.classic")) == []
 
 
-def test_a_features_run_from_las_loads_no_pandas_or_scipy_linalg(tmp_path):
+def test_a_features_run_from_las_loads_no_pandas_scipy_linalg_or_requests(tmp_path):
     """LAS in, Parquet out: pcss builds its Arrow arrays from numpy and reads them back without
     pyarrow's pandas shim (``pa.array``, ``to_numpy``, ``pa.table`` import pandas on first use,
     0.23 s); numba's initialisation does not import scipy.linalg for its BLAS check (0.14-0.22
-    s). A Parquet input still loads pandas (``pq.read_table`` imports pyarrow.dataset)."""
+    s), nor laspy requests (0.06 s). A Parquet input still loads pandas (``pq.read_table``
+    imports pyarrow.dataset)."""
     import numpy as np
 
     from pcss import io
@@ -89,7 +90,7 @@ def test_a_features_run_from_las_loads_no_pandas_or_scipy_linalg(tmp_path):
     modules = _modules_after(["features", str(src), str(out), "--radii", "0.5",
                               "--features", "planarity", "intensity"], tmp_path)
     assert out.is_file()
-    assert _loaded(modules, ("pandas", "scipy.linalg")) == []
+    assert _loaded(modules, ("pandas", "scipy.linalg", "requests")) == []
 
 
 def test_features_collects_less_in_its_own_process_only(tmp_path):

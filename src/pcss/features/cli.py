@@ -48,7 +48,7 @@ def _spec(option: str, make, *values) -> Neighbourhood:
 
 
 def run_features(args: argparse.Namespace) -> None:
-    _numba_without_blas()
+    _lean_imports(args)
     refuse_overwriting_inputs(args.output, args.input)
     specs = specs_from_args(args)
     try:
@@ -88,20 +88,38 @@ def run_features(args: argparse.Namespace) -> None:
     print(f"{args.output}: {len(xyz)} points, {len(columns)} feature columns")
 
 
-def _numba_without_blas() -> None:
-    """numba's first compile or cache load in a process imports ``numba.np.arraymath``, which
-    imports scipy.linalg only to learn whether BLAS is there (for np.correlate / np.convolve):
-    0.14-0.22 s, about a third of the kernels' first call (measured in fresh processes). The
-    kernels use no BLAS, so the ``pcss features`` process lets that check fail; scipy stays
-    importable as before. Not done in the library: another numba function of the same process
-    would lose BLAS there."""
-    if "numba.np.arraymath" in sys.modules or "scipy.linalg.cython_blas" in sys.modules:
-        return
-    sys.modules["scipy.linalg.cython_blas"] = None   # importing it raises ImportError
+def _lean_imports(args: argparse.Namespace) -> None:
+    """Two imports of the ``pcss features`` process without a module it never uses (measured in
+    fresh processes):
+
+    - numba's first compile or cache load imports ``numba.np.arraymath``, which imports
+      scipy.linalg only to learn whether BLAS is there (for np.correlate / np.convolve): 0.14-0.22
+      s, a third of the kernels' first call; the kernels use no BLAS, so the check fails here;
+    - laspy (for a LAS/LAZ input) imports requests, 0.06 s, to read COPC files over HTTP.
+
+    Both modules stay importable afterwards. Not done in the library: another numba function
+    or laspy user of the same process would lose BLAS or HTTP there.
+    """
+    _import_without("numba.np.arraymath", "scipy.linalg.cython_blas")
     try:
-        importlib.import_module("numba.np.arraymath")
+        las = (args.format or io.infer_format(args.input)) == "las"
+    except CloudFormatError:   # reported where it was, by the read
+        las = False
+    if las:
+        _import_without("laspy", "requests")
+
+
+def _import_without(module: str, absent: str) -> None:
+    """Import ``module`` while ``absent`` cannot be imported (its import raises ImportError)."""
+    if module in sys.modules or absent in sys.modules:
+        return
+    sys.modules[absent] = None
+    try:
+        importlib.import_module(module)
+    except ImportError:   # not installed: the command says so where it needs it
+        pass
     finally:
-        del sys.modules["scipy.linalg.cython_blas"]
+        del sys.modules[absent]
 
 
 def _writes_parquet(output: str) -> bool:
