@@ -36,6 +36,7 @@ include: "workflow/rules/download.smk"
 include: "workflow/rules/features.smk"
 include: "workflow/rules/classic.smk"
 include: "workflow/rules/ranking.smk"
+include: "workflow/rules/range.smk"
 
 
 # Each rule file adds its stage's outputs for this config to DEFAULT_TARGETS.

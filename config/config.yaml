@@ -25,6 +25,7 @@ features:
   autzen: [r0.5-1-1.5-2-3]
   synthetic_mls: [k100-d0.5]
   oakland_sample: [k100-d0.5]
+  synthetic_frames: [m50-d0.5]      # Chapter 3's neighbourhood: at least 50 points, from 0.5 m
 
 # Chapter 4's feature ranking, selection and subsets (schema pcss/data/schemas/ranking.schema.yaml):
 # scored on the training split's core points, subset tables written for every split.
@@ -81,3 +82,28 @@ classic:
         per_cloud: {normalisation: per_cloud_zscore, supports: [1], classifiers: [lda, lr, rf]}
   # RF importance per support: impurity, and permutation on 10,000 test points, 3 shuffles each
   importance: {n_repeats: 3, sample_size: 10000}
+
+# Chapter 3 (pcss.range; pcss/data/schemas/range.schema.yaml): U-Net, SegNet and SegUNet3D on
+# the synthetic 64-beam frames at one width and one segment size, demo-sized: the architectures
+# as published at an eighth of their width (8 base channels instead of 64), 6 epochs of 20 steps
+# of 4 images (the thesis: 20 epochs over every training frame). One frame of the four training
+# frames is held back for validation. Tables 3.1, 3.3, 3.5 and 3.7 (this dataset in SemanticPOSS's
+# layout: the published values beside this run's) and Figures 3.6-3.7 go to
+# results/report/chapter3/synthetic_frames/.
+range:
+  threads: 1       # one per job, two jobs at a time on 2 cores (see the schema: torch threads spin)
+  networks:
+    unet: {base_channels: 8}
+    segnet: {base_channels: 8}
+    segunet3d: {base_channels: 8}
+  # Adam at 0.003 in place of the thesis's SGD at 0.001: 120 steps from scratch are far too few
+  # for SGD to train the 26-layer SegNet (measured: OA 0.22 on the test frames, below the 0.33
+  # of the majority class; with Adam 0.66)
+  training: {epochs: 6, steps_per_epoch: 20, optimizer: adam, lr: 0.003}
+  batch_size: {512: 4}
+  experiments:
+    synthetic_frames:
+      train: [train]
+      test: test
+      val_fraction: 0.25
+      default: {width: 512, segment: 50, bands: features}

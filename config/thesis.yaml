@@ -31,6 +31,9 @@ features:
   dublin_city: [r0.5-1-1.5-2-3]
   vaihingen: [r0.5-1-1.5-2-3]
   oakland: [r0.5-1-1.5-2-3]
+  # Chapter 3: at least 30, 50 or 70 points from 0.5 m (the thesis's "segment size")
+  semanticposs: [m30-d0.5, m50-d0.5, m70-d0.5]
+  rellis3d: [m30-d0.5, m50-d0.5, m70-d0.5]
   toronto3d: [k100-d0.5]
   sztaki_citymls: [k100-d0.5]
   paris_carla3d: [k100-d0.5]
@@ -126,3 +129,37 @@ classic:
         zscore_z: {normalisation: per_cloud_zscore, height: absolute}
         minmax_z: {normalisation: per_cloud_minmax, height: absolute}
         minmax_hag: {normalisation: per_cloud_minmax}
+
+# Chapter 3 (pcss.range; schema pcss/data/schemas/range.schema.yaml): U-Net, SegNet and SegUNet3D
+# as published (64 base channels) on SemanticPOSS and RELLIS-3D, the thesis's settings (section
+# 3.5: 20 epochs, SGD momentum 0.9, initial learning rate 0.001, batch 16 / 8 / 4 at width 512 /
+# 1024 / 2048) and its one-factor grid around each dataset's chosen setting (Tables 3.1-3.6:
+# widths 512, 1024, 2048; segment sizes 30, 50, 70; bands without / with the seven eigen
+# features), metrics on points of the test split. Tables 3.1-3.8 and Figures 3.6-3.9 go to
+# results/report/chapter3/<dataset>/. Training jobs ask the SLURM profile for a GPU
+# (gpu_resources()).
+range:
+  networks: {unet: {}, segnet: {}, segunet3d: {}}
+  training: {epochs: 20, optimizer: sgd, lr: 0.001, momentum: 0.9}
+  batch_size: {512: 16, 1024: 8, 2048: 4}
+  class_weights: median_frequency
+  experiments:
+    # Part 3 (sequence 02) tests, the other five parts train (its registry entry: sources
+    # disagree on the split); no val split: a tenth of the training frames picks the best epoch.
+    # A 40-line sensor in 64-row images, as the thesis did: at least 24 of the 64 rows stay empty.
+    semanticposs:
+      train: [train]
+      test: test
+      default: {width: 1024, segment: 50, bands: features}
+      sweep: {width: [512, 1024, 2048], segment: [30, 50, 70], bands: [xyz, features]}
+    # The official pt_train / pt_val / pt_test lists. The Ouster's own 64 x 2048 grid gives the
+    # pixels (ring, column; "each sequence is initially organized in 64 x N", section 3.5):
+    # projected by angle, its measured -16.4..+17.0 degrees would fill only about 48 of 64 rows of the
+    # +-22.5 degree field of view.
+    rellis3d:
+      train: [train]
+      val: val
+      test: test
+      pixel_grid: sensor
+      default: {width: 512, segment: 50, bands: features}
+      sweep: {width: [512, 1024, 2048], segment: [30, 50, 70], bands: [xyz, features]}

@@ -125,6 +125,8 @@ COMMANDS: dict[str, tuple[str, Callable]] = {
              _from("pcss.selection.cli", "add_rank_parser")),
     "predict": ("label a cloud with a trained classic model (Chapter 2)",
                 _from("pcss.classic.cli", "add_predict_parser")),
+    "label-frames": ("label LiDAR frames (.bin) with a trained range-image model (Chapter 3)",
+                     _from("pcss.range.cli", "add_label_frames_parser")),
 }
 
 

@@ -100,3 +100,29 @@ def test_demo_report_holds_the_chapter2_tables(demo_run):
     assert result.returncode == 0, result.stderr[-3000:]
     html = (demo_run / "report.html").read_text(errors="replace")
     assert "Table 2.6 layout (demo variant)" in html
+
+
+@pytest.mark.slow
+def test_demo_trains_and_scores_the_three_range_networks(demo_run):
+    """Chapter 3 at demo size: each network beats the majority class on the test frames'
+    points, and Tables 3.1-3.7 and Figures 3.6-3.7 are written (SemanticPOSS's layout)."""
+    import json
+
+    results = demo_run / "results" / "range"
+    for network in ("unet", "segnet", "segunet3d"):
+        model = results / "models" / "synthetic_frames" / "w512-m50-features" / f"{network}.safetensors"
+        assert model.stat().st_size > 0 and model.with_suffix(".json").is_file()
+        doc = json.loads((results / "metrics" / "synthetic_frames" / "test" / "w512-m50-features"
+                          / f"{network}.json").read_text())
+        support = [doc["per_class"][c]["support"] for c in doc["class_names"]]
+        majority = max(support) / sum(support)
+        assert doc["overall_accuracy"] > majority + 0.1, (network, doc["overall_accuracy"], majority)
+        assert doc["run"]["stage"] == "range" and doc["without_postprocess"]["mean_iou"] is not None
+    report = demo_run / "results" / "report" / "chapter3" / "synthetic_frames"
+    for stem in ("table_3_1", "table_3_3", "table_3_5", "table_3_7"):
+        assert (report / f"{stem}.csv").stat().st_size > 0, stem
+    for stem in ("figure_3_6_frame0", "figure_3_7_frame0", "training_history"):
+        assert (report / f"{stem}.png").stat().st_size > 0, stem
+    with open(report / "table_3_1.csv") as fh:
+        rows = {r["resolution"]: r for r in csv.DictReader(fh)}
+    assert rows["64x1024"]["SegUNet3D thesis"] == "44.70" and rows["64x512"]["SegUNet3D run"]

@@ -50,8 +50,9 @@ def test_absent_samples_are_left_out_of_every_section(demo_config, monkeypatch, 
     assert [line.split()[2] for line in lines] == samples
     assert all(str(tmp_path / "nothing here") in line and "snakemake samples" in line for line in lines)
     assert set(kept["datasets"]) == {"synthetic_als", "synthetic_mls", "synthetic_frames"}
-    assert set(kept["features"]) == {"synthetic_als", "synthetic_mls"}
+    assert set(kept["features"]) == {"synthetic_als", "synthetic_mls", "synthetic_frames"}
     assert set(kept["classic"]["experiments"]) == {"synthetic_als"}
+    assert set(kept["range"]["experiments"]) == {"synthetic_frames"}
     assert set(kept["ranking"]["datasets"]) == {"synthetic_mls"}
     assert set(config["datasets"]) > set(kept["datasets"])          # the input is not changed
     # a stage left with nothing to do goes whole; present samples stay

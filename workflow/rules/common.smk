@@ -32,6 +32,14 @@ CHAPTER2 = "results/report/chapter2"
 # Chapter 4, ranking and subsets
 RANKING = "results/ranking/{dataset}/{nbhd}"
 SUBSET = "results/subsets/{dataset}/{split}/{subset}"
+# Chapter 3, range images. {projection}: h<rows>-w<width>-<angles|sensor>; {setting}:
+# w<width>-m<segment>-<bands> (pcss.range.plan)
+RANGE_IMAGES = "results/range/images/{dataset}/{split}/{nbhd}/{projection}/manifest.json"
+RANGE_MODEL = "results/range/models/{dataset}/{setting}/{network}"   # + .safetensors, .json, .history.json
+RANGE_CHECKPOINTS = "results/range/checkpoints/{dataset}/{setting}/{network}"
+RANGE_METRICS = "results/range/metrics/{dataset}/{split}/{setting}/{network}.json"
+RANGE_FIGURE_FRAMES = "results/range/frames/{dataset}/{split}/{setting}/{network}.npz"
+CHAPTER3 = "results/report/chapter3"
 
 DEFAULT_TARGETS = [f"{SUMMARY}.csv", f"{SUMMARY}.md"]
 

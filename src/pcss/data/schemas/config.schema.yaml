@@ -123,6 +123,9 @@ properties:
   ranking:
     description: Chapter 4 feature ranking, selection and subsets; schema pcss/data/schemas/ranking.schema.yaml.
     type: object
+  range:
+    description: Chapter 3 range-image networks (width, segment size, bands); schema pcss/data/schemas/range.schema.yaml.
+    type: object
   datasets:
     description: Datasets this run uses, by registry name, with per-run options.
     type: object

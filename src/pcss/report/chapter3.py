@@ -1,0 +1,268 @@
+"""The Chapter 3 report of one dataset: Tables 3.1-3.8, Figures 3.6-3.9, training histories.
+
+Inputs are result documents only: the range stage's metrics documents (run keys: ``stage``
+range, ``method`` the network, ``variant`` the setting ``w<width>-m<segment>-<bands>``), the
+training histories (``pcss-train-history``) and the figure frames the evaluation kept (an
+``.npz`` of label images and points). Nothing here knows a network.
+
+A dataset's tables take a thesis layout: SemanticPOSS's (Tables 3.1, 3.3, 3.5, 3.7) or
+RELLIS-3D's (3.2, 3.4, 3.6, 3.8). Each factor's table holds the runs of that factor's sweep
+(the other two factors at the default setting), mIoU in % on points, ``run | thesis | diff`` per
+network; networks not run show the published value and "not run". The per-class table lists
+the default setting's IoU per class and network, the published rows beside them.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from pcss.report.figures import IGNORED_COLOUR, _class_legend, _figure, class_colours, write_figure
+from pcss.report.tables import REFERENCE_DIR, to_markdown, write_table
+from pcss.results.metrics import read_metrics
+from pcss.results.run import run_of
+
+# Thesis layout -> (factor -> table id), the per-class table.
+LAYOUTS = {
+    "semanticposs": {"width": "3.1", "segment": "3.3", "bands": "3.5", "classes": "3.7",
+                     "figures": ("3.6", "3.7"), "name": "SemanticPOSS"},
+    "rellis3d": {"width": "3.2", "segment": "3.4", "bands": "3.6", "classes": "3.8",
+                 "figures": ("3.8", "3.9"), "name": "RELLIS-3D"},
+}
+FACTOR_TITLES = {"width": "image size", "segment": "segment size (minimum points)", "bands": "bands"}
+FACTOR_INDEX = {"width": "resolution", "segment": "min_points", "bands": "bands"}
+# Column heads as printed -> network id
+THESIS_NETWORKS = {"U-Net": "unet", "SegNet": "segnet", "SqueezeSegV2": "squeezesegv2",
+                   "PointSeg": "pointseg", "SalsaNext": "salsanext", "SegUNet3D": "segunet3d"}
+BAND_ROWS = {"xyz": "W/o Features", "features": "With Features"}
+SETTING = re.compile(r"^w(?P<width>\d+)-m(?P<segment>\d+)-(?P<bands>.+)$")
+NOT_RUN = "not run"
+
+
+def parse_setting(name: str) -> dict[str, Any]:
+    """``w1024-m50-features`` -> {width: 1024, segment: 50, bands: "features"}."""
+    m = SETTING.match(name)
+    if not m:
+        raise ValueError(f"not a range setting id: {name!r}")
+    return {"width": int(m["width"]), "segment": int(m["segment"]), "bands": m["bands"]}
+
+
+def load_reference(table: str, reference_dir: str | Path = REFERENCE_DIR) -> pd.DataFrame:
+    """A Chapter 3 table's published values, indexed by its first column (as text)."""
+    path = Path(reference_dir) / f"table_{table.replace('.', '_')}.csv"
+    df = pd.read_csv(path, comment="#", dtype=str)
+    df = df.set_index(df.columns[0])
+    return df.apply(pd.to_numeric)
+
+
+def _row_key(factor: str, value: Any) -> str:
+    if factor == "width":
+        return f"64x{value}"
+    return str(value)
+
+
+def _pct(v) -> float:
+    return np.nan if v is None else 100.0 * float(v)
+
+
+def factor_table(metrics: Sequence[Mapping[str, Any]], factor: str, default: str, table: str) -> pd.DataFrame:
+    """One factor's sweep (Tables 3.1-3.6): rows its values, ``run | thesis | diff`` per network."""
+    ref = load_reference(table)
+    base = parse_setting(default)
+    runs: dict[tuple[str, str], float] = {}
+    labels: dict[str, str] = {}
+    for m in metrics:
+        run = run_of(m, "metrics document")
+        s = parse_setting(run["variant"])
+        if any(s[f] != base[f] for f in s if f != factor):
+            continue
+        runs[(_row_key(factor, s[factor]), run["method"])] = _pct(m.get("mean_iou"))
+        labels[run["method"]] = run["method_label"]
+    ref_cols = {THESIS_NETWORKS.get(c, c.lower()): c for c in ref.columns}
+    networks = list(dict.fromkeys([*ref_cols, *(n for _, n in sorted(runs))]))
+    rows = list(dict.fromkeys([*ref.index, *(r for r, _ in runs)]))
+    data = {}
+    for net in networks:
+        label = labels.get(net) or ref_cols.get(net) or net
+        thesis = [ref.at[r, ref_cols[net]] if net in ref_cols and r in ref.index else np.nan for r in rows]
+        mine = [runs.get((r, net), np.nan) for r in rows]
+        data[(label, "run")] = mine
+        data[(label, "thesis")] = thesis
+        data[(label, "diff")] = np.subtract(mine, np.asarray(thesis, float))
+    index = [BAND_ROWS.get(r, r) if factor == "bands" else r for r in rows]
+    df = pd.DataFrame(data, index=pd.Index(index, name=FACTOR_INDEX[factor]))
+    df.columns = pd.MultiIndex.from_tuples(df.columns, names=["network", "value"])
+    return df.astype(float).round(1)
+
+
+def class_table(metrics: Sequence[Mapping[str, Any]], default: str, table: str) -> pd.DataFrame:
+    """Per-class IoU and mIoU (%) of the default setting (Tables 3.7 / 3.8), the thesis's rows beside.
+
+    Columns are the run's classes (the thesis's where nothing ran): a published value shows only
+    under a class of the same name, so a stand-in dataset's table keeps its own classes and the
+    thesis's mIoU column."""
+    ref = load_reference(table)
+    rows = []
+    for m in sorted(metrics, key=lambda d: run_of(d)["method"]):
+        run = run_of(m, "metrics document")
+        if run["variant"] != default:
+            continue
+        row = {name: _pct(pc.get("iou")) for name, pc in m["per_class"].items()}
+        row["mIoU"] = _pct(m.get("mean_iou"))
+        rows.append(((run["method_label"], "run"), row))
+    classes = list(dict.fromkeys(c for _, r in rows for c in r if c != "mIoU")) or \
+        [c for c in ref.columns if c != "mIoU"]
+    for method, values in ref.iterrows():
+        rows.append(((method, "thesis"), values.to_dict()))
+    index = pd.MultiIndex.from_tuples([k for k, _ in rows], names=["network", "value"])
+    df = pd.DataFrame([r for _, r in rows], index=index, columns=[*classes, "mIoU"])
+    return df.astype(float).round(1)
+
+
+def not_run_note(df: pd.DataFrame) -> str:
+    """The networks whose every run cell is empty: shown with the published value only."""
+    missing = [net for net in df.columns.get_level_values(0).unique()
+               if (net, "run") in df.columns and df[(net, "run")].isna().all()]
+    return f"{NOT_RUN}: {', '.join(missing)}" if missing else ""
+
+
+# --------------------------------------------------------------------------- figures
+
+def history_figure(histories: Sequence[tuple[str, Mapping[str, Any]]], title: str = ""):
+    """Training loss and validation mIoU per epoch, one line per (network, setting)."""
+    fig = _figure(10, 3.6)
+    ax_loss, ax_miou = fig.subplots(1, 2)
+    for label, hist in histories:
+        epochs = [e["epoch"] for e in hist["epochs"]]
+        ax_loss.plot(epochs, [e["train_loss"] for e in hist["epochs"]], marker=".", label=label)
+        miou = [e.get("val_miou") for e in hist["epochs"]]
+        if any(v is not None for v in miou):
+            ax_miou.plot(epochs, [np.nan if v is None else 100 * v for v in miou], marker=".", label=label)
+    ax_loss.set(xlabel="epoch", ylabel="training loss", title="loss")
+    ax_miou.set(xlabel="epoch", ylabel="validation mIoU (%)", title="validation mIoU (pixels)")
+    ax_loss.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _colour_image(ids: np.ndarray, colours: np.ndarray) -> np.ndarray:
+    from matplotlib.colors import to_rgb
+
+    table = np.array([to_rgb(c) for c in colours])
+    idx = np.where((ids < 0) | (ids >= len(colours) - 1), len(colours) - 1, ids)
+    return table[idx]
+
+
+def strips_figure(truth: np.ndarray, predictions: Sequence[tuple[str, np.ndarray]], class_names: Sequence[str],
+                  range_image: np.ndarray | None = None, title: str = ""):
+    """Range-image strips (Figures 3.6 / 3.8): range, ground truth, each network's prediction."""
+    colours = np.array(class_colours(class_names) + [IGNORED_COLOUR])
+    panels = ([("range", None)] if range_image is not None else []) + [("ground truth", truth)] + list(predictions)
+    h, w = truth.shape
+    fig = _figure(min(16, max(6, w / 64)), 0.5 + len(panels) * max(0.9, 16 * h / max(w, 1)))
+    axes = fig.subplots(len(panels), 1, squeeze=False)[:, 0]
+    for ax, (name, ids) in zip(axes, panels):
+        if ids is None:
+            ax.imshow(np.where(range_image > 0, range_image, np.nan), cmap="viridis", aspect="auto",
+                      interpolation="nearest")
+        else:
+            ax.imshow(_colour_image(np.asarray(ids), colours), aspect="auto", interpolation="nearest")
+        ax.set_title(name, fontsize=9, loc="left")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    _class_legend(fig, axes, class_names, colours)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def points_figure(xyz: np.ndarray, truth: np.ndarray, predictions: Sequence[tuple[str, np.ndarray]],
+                  class_names: Sequence[str], title: str = ""):
+    """Top view of one frame's points by class (Figures 3.7 / 3.9): ground truth and each network."""
+    from pcss.report.figures import topdown_figure
+
+    return topdown_figure(xyz, truth, predictions, class_names, max_points=200_000, title=title)
+
+
+# --------------------------------------------------------------------------- the whole report
+
+def _read_frames(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
+    out: dict[str, dict[str, np.ndarray]] = {}
+    with np.load(path, allow_pickle=False) as z:
+        for key in z.files:
+            if "/" in key:
+                frame, name = key.split("/", 1)
+                out.setdefault(frame, {})[name] = z[key]
+    return out
+
+
+def write_chapter3(out_dir: str | Path, *, metrics: Sequence[str | Path], histories: Sequence[str | Path],
+                   frames: Sequence[str | Path], layout: str, default_setting: str, dataset: str) -> list[Path]:
+    """Every table and figure of one dataset into ``out_dir``, an ``index.md`` listing them last."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec = LAYOUTS[layout]
+    docs = [read_metrics(p) for p in metrics]
+    written: list[Path] = []
+    sections = [f"# Chapter 3, {dataset} (thesis layout: {spec['name']})\n",
+                f"Default setting: `{default_setting}`. mIoU in % on points (one confusion matrix over "
+                "the test split), beside the published values.\n"]
+    for factor in ("width", "segment", "bands"):
+        table = spec[factor]
+        df = factor_table(docs, factor, default_setting, table)
+        title = f"Table {table}: mIoU (%) by {FACTOR_TITLES[factor]}, {dataset}"
+        written += write_table(df, out_dir / f"table_{table.replace('.', '_')}", title)
+        note = not_run_note(df)
+        sections.append(to_markdown(df, title) + (f"\n{note}\n" if note else ""))
+    table = spec["classes"]
+    df = class_table(docs, default_setting, table)
+    title = f"Table {table}: IoU per class (%) at {default_setting}, {dataset}"
+    written += write_table(df, out_dir / f"table_{table.replace('.', '_')}", title)
+    sections.append(to_markdown(df, title))
+    written += _history_figure(out_dir, histories, dataset)
+    written += _frame_figures(out_dir, frames, docs, default_setting, spec, dataset)
+    sections.append("Figures: " + ", ".join(f"[{p.name}]({p.name})" for p in written if p.suffix == ".png") + "\n")
+    from pcss.io.atomic import atomic_path
+
+    index = out_dir / "index.md"
+    with atomic_path(index) as tmp:
+        tmp.write_text("\n".join(sections))
+    return [*written, index]
+
+
+def _history_figure(out_dir: Path, histories, dataset) -> list[Path]:
+    loaded = []
+    for path in histories:
+        hist = json.loads(Path(path).read_text())
+        stem = Path(path).name.removesuffix(".history.json")
+        loaded.append((f"{stem} {Path(path).parent.name}", hist))
+    if not loaded:
+        return []
+    return write_figure(history_figure(loaded, f"Training histories, {dataset}"), out_dir / "training_history")
+
+
+def _frame_figures(out_dir: Path, frames, docs, default_setting, spec, dataset) -> list[Path]:
+    labels = {run_of(d)["method"]: run_of(d)["method_label"] for d in docs}
+    per_network = [(Path(p).stem, _read_frames(p)) for p in frames]
+    if not per_network or not per_network[0][1]:
+        return []
+    with np.load(frames[0], allow_pickle=False) as z:
+        names = [str(n) for n in z["class_names"]]
+    written: list[Path] = []
+    strip_fig, points_fig = spec["figures"]
+    for key, first in per_network[0][1].items():
+        preds_img = [(labels.get(net, net), f[key]["pred_image"]) for net, f in per_network if key in f]
+        preds_pts = [(labels.get(net, net), f[key]["pred"]) for net, f in per_network if key in f]
+        fig = strips_figure(first["truth_image"], preds_img, names, first["range_image"],
+                            f"Figure {strip_fig}: range images, {dataset} test {key} ({default_setting})")
+        written += write_figure(fig, out_dir / f"figure_{strip_fig.replace('.', '_')}_{key}")
+        fig = points_figure(first["xyz"], first["truth"], preds_pts, names,
+                            f"Figure {points_fig}: points by class, {dataset} test {key}")
+        written += write_figure(fig, out_dir / f"figure_{points_fig.replace('.', '_')}_{key}")
+    return written
