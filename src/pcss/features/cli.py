@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from pcss import io
 from pcss.errors import CloudFormatError, ConfigError
-from pcss.features.compute import compute_features
+from pcss.features.compute import column_names, compute_features, feature_batches
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
 from pcss.io.atomic import refuse_overwriting_inputs
@@ -68,24 +68,25 @@ def run_features(args: argparse.Namespace) -> None:
         xyz = xyz * scale
     offset = np.asarray(meta.get("offset") or [0.0, 0.0, 0.0], np.float64) * scale
     ground = _ground(xyz + offset) if "height_above_ground" in names else None
-    columns: dict = {}
-    for spec in specs:
-        with tqdm(total=len(xyz), desc=f"features {spec}", unit=" points", unit_scale=True,
-                  mininterval=2, disable=None) as bar:   # disable=None: only on a terminal
-            columns.update(compute_features(xyz, spec, names, threads=args.threads,
-                                            intensity=intensity, offset=offset, ground=ground,
-                                            progress=bar.update))
-    if parquet:
-        from pcss.io.parquet import write_feature_parquet
+    inputs = dict(threads=args.threads, intensity=intensity, offset=offset, ground=ground)
+    if parquet:   # written batch by batch: one batch of the table is held, not all of it
+        from pcss.io.parquet import write_feature_batches
 
         meta = {"source": str(args.input), "neighbourhoods": [str(s) for s in specs], "features": names}
-        table = pa.Table.from_arrays([arrow_array(v) for v in columns.values()], names=list(columns))
-        write_feature_parquet(io.with_metadata(table, meta), args.output)
+        with _bar(len(xyz) * len(specs), "features " + " ".join(map(str, specs))) as bar:
+            batches = feature_batches(xyz, specs, names, **inputs, progress=bar.update)
+            write_feature_batches(batches, args.output, meta, len(xyz))
+        ncolumns = len(dict.fromkeys(c for spec in specs for c in column_names(spec, names)))
     else:
+        columns: dict = {}
+        for spec in specs:
+            with _bar(len(xyz), f"features {spec}") as bar:
+                columns.update(compute_features(xyz, spec, names, **inputs, progress=bar.update))
         for name, values in columns.items():
             cloud = cloud.append_column(name, arrow_array(values))
         io.write(cloud, args.output, **_las_options(cloud, args.output))
-    print(f"{args.output}: {len(xyz)} points, {len(columns)} feature columns")
+        ncolumns = len(columns)
+    print(f"{args.output}: {len(xyz)} points, {ncolumns} feature columns")
 
 
 def _lean_imports(args: argparse.Namespace) -> None:
@@ -120,6 +121,11 @@ def _import_without(module: str, absent: str) -> None:
         pass
     finally:
         del sys.modules[absent]
+
+
+def _bar(total: int, desc: str) -> tqdm:
+    """A progress bar, on a terminal only (disable=None)."""
+    return tqdm(total=total, desc=desc, unit=" points", unit_scale=True, mininterval=2, disable=None)
 
 
 def _writes_parquet(output: str) -> bool:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from typing import Iterator
 
 import numba
 import numpy as np
@@ -155,13 +156,33 @@ class _Search:
 def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress=None):
     """Counts (S, nq) int32 and features (len(nbhd) * S, nq) float32, in query order."""
     search = _Search(xyz, spec, sensor_origin)
-    qpos, perm = _query_order(search.order, qidx)
+    if qidx.size == search.order.size:   # every point: the grid order itself
+        qpos, perm = np.arange(qidx.size), search.order
+    else:
+        qpos, perm = _query_order(_inverse(search.order)[qidx])
     search.order = None
-    nq, ns = qpos.size, len(spec.scales)
-    rows = np.empty((ns + len(nbhd) * ns, nq), np.int32)   # counts, then features' float32 bits
+    rows = np.empty((_rows(spec, nbhd), qpos.size), np.int32)
+    return _features_into(search, nbhd, qpos, perm, rows, _primitives(spec, qpos.size), progress)
+
+
+def _primitives(spec: Neighbourhood, n: int) -> np.ndarray:
+    """The buffer of one chunk's primitives (CHUNK or fewer query points)."""
+    return np.empty((min(CHUNK, n), len(spec.scales), kernels.NP))
+
+
+def _rows(spec: Neighbourhood, nbhd: list[str]) -> int:
+    """Rows of a spec's output: its counts, then its features (per scale)."""
+    return len(spec.scales) * (1 + len(nbhd))
+
+
+def _features_into(search: _Search, nbhd, qpos, perm, rows, prim, progress):
+    """Counts and features of the sorted query positions ``qpos`` into ``rows`` (int32, C
+    order: the counts, then the features' float32 bits), moved to the query order ``perm``;
+    ``prim``: the buffer of a chunk's primitives (``_primitives``). Returns the views (counts
+    (S, nq) int32, features (len(nbhd) * S, nq) float32)."""
+    nq, ns = qpos.size, len(search.spec.scales)
     counts, feats = rows[:ns], rows[ns:].view(np.float32)
-    cols = _columns_table(spec, nbhd, 0)
-    prim = np.empty((min(CHUNK, nq), ns, kernels.NP))
+    cols = _columns_table(search.spec, nbhd, 0)
     rough, zrange = "roughness" in nbhd, "height_difference" in nbhd
     for t0 in range(0, nq, CHUNK):
         part = qpos[t0:t0 + CHUNK]
@@ -175,15 +196,17 @@ def _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress=None)
     return counts, feats
 
 
-def _query_order(order: np.ndarray, qidx: np.ndarray):
-    """Sorted positions of the query points, ascending (spatial order), and for each the
-    output column it belongs to (its rank among the queries)."""
-    if qidx.size == order.size:          # every point: the grid order itself
-        return np.arange(order.size), order
+def _inverse(order: np.ndarray) -> np.ndarray:
+    """For each input index, its position in the grid's order."""
     inverse = np.empty_like(order)
     inverse[order] = np.arange(order.size)
-    qsorted = inverse[qidx]
-    del inverse
+    return inverse
+
+
+def _query_order(qsorted: np.ndarray):
+    """From the grid positions of the query points (``inverse[qidx]``): those positions
+    ascending (spatial order), and for each the output column it belongs to (its rank among
+    the queries)."""
     perm = np.argsort(qsorted, kind="stable")
     return qsorted[perm], perm
 
@@ -243,16 +266,72 @@ def compute_features(xyz: np.ndarray, spec: Neighbourhood | str, features=None,
     qidx = _query_indices(query_mask, xyz.shape[0])
     out = point_features(xyz, names, qidx, sensor_origin=sensor_origin, intensity=intensity,
                          offset=offset, ground=ground)
-    nbhd = [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
+    nbhd = _neighbourhood_names(names)
     with _threads(threads):
         counts, feats = _neighbourhood_features(xyz, spec, nbhd, qidx, sensor_origin, progress)
+    _add_columns(out, spec, nbhd, counts, feats)
+    return out
+
+
+def _neighbourhood_names(names: list[str]) -> list[str]:
+    return [n for n in names if registry.BY_NAME[n].kind == "neighbourhood"]
+
+
+def _add_columns(out: dict, spec: Neighbourhood, nbhd: list[str], counts, feats) -> None:
+    """Name a spec's count and feature rows into ``out`` (the order of ``column_names``)."""
     row = 0
     for s, scale in enumerate(spec.scales):
         out[count_column(scale)] = counts[s]
         for name in nbhd:
             out[column(name, scale)] = feats[row]
             row += 1
-    return out
+
+
+BATCH = 1 << 18   # rows of a batch in feature_batches (50 int32 / float32 columns: 52 MB)
+
+
+def feature_batches(xyz: np.ndarray, specs, features=None, threads: int | None = None, *,
+                    rows: int = BATCH, sensor_origin=(0.0, 0.0, 0.0), intensity=None,
+                    offset=(0.0, 0.0, 0.0), ground=None,
+                    progress=None) -> Iterator[dict[str, np.ndarray]]:
+    """``compute_features`` for every point and each spec of ``specs`` in turn (columns merged as
+    ``dict.update`` would: the point features once, then each spec's), given in batches of
+    consecutive input rows: ``[0, rows)``, ``[rows, 2 rows)``... with the same values.
+
+    Each spec's grid is built once; a batch's query points are sorted spatially as
+    ``compute_features`` sorts a masked set. A batch's neighbourhood arrays live in buffers
+    that the next batch reuses: write or copy them before asking for it. So a consumer that
+    writes each batch out (``pcss features`` into Parquet) holds one batch of the output, not
+    all of it. Checks (coordinates, features, inputs) fail before the first batch.
+    """
+    specs = [Neighbourhood.parse(s) for s in specs]
+    names = registry.resolve(features)
+    xyz = _check_xyz(xyz)
+    inputs = dict(sensor_origin=sensor_origin, intensity=intensity, offset=offset, ground=ground)
+    point_features(xyz, names, np.arange(0), **inputs)   # its errors now, on no point
+    return _batches(xyz, specs, names, threads, max(1, int(rows)), inputs, progress)
+
+
+def _batches(xyz, specs, names, threads, rows, inputs, progress):
+    n, nbhd = xyz.shape[0], _neighbourhood_names(names)
+    with _threads(threads):
+        searches = [_Search(xyz, spec, inputs["sensor_origin"]) for spec in specs]
+    inverses = []
+    for search in searches:
+        inverses.append(_inverse(search.order))
+        search.order = None
+    buffers = [(np.empty(_rows(s.spec, nbhd) * min(rows, n), np.int32), _primitives(s.spec, rows))
+               for s in searches]
+    for lo in range(0, n, rows):
+        hi = min(lo + rows, n)
+        out = point_features(xyz, names, np.arange(lo, hi), **inputs)
+        for search, inverse, (buffer, prim) in zip(searches, inverses, buffers):
+            qpos, perm = _query_order(inverse[lo:hi])
+            block = buffer[: _rows(search.spec, nbhd) * (hi - lo)].reshape(-1, hi - lo)
+            with _threads(threads):
+                counts, feats = _features_into(search, nbhd, qpos, perm, block, prim, progress)
+            _add_columns(out, search.spec, nbhd, counts, feats)
+        yield out
 
 
 def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,

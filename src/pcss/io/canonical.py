@@ -199,9 +199,15 @@ def metadata(table: pa.Table) -> dict[str, Any]:
 
 def with_metadata(table: pa.Table, meta: Mapping[str, Any]) -> pa.Table:
     """Return `table` with its pcss metadata replaced by `meta` (points kept in step with rows)."""
-    meta = {**meta, "points": table.num_rows}
-    other = {k: v for k, v in (table.schema.metadata or {}).items() if k != METADATA_KEY}
-    return table.replace_schema_metadata({**other, METADATA_KEY: json.dumps(meta, sort_keys=True).encode()})
+    return table.replace_schema_metadata(schema_with_metadata(table.schema, meta, table.num_rows).metadata)
+
+
+def schema_with_metadata(schema: pa.Schema, meta: Mapping[str, Any], rows: int) -> pa.Schema:
+    """``schema`` with the pcss metadata ``meta``, as ``with_metadata`` gives it to a table of
+    ``rows`` rows (a table written in parts: ``pcss.io.parquet.write_feature_batches``)."""
+    meta = {**meta, "points": rows}
+    other = {k: v for k, v in (schema.metadata or {}).items() if k != METADATA_KEY}
+    return schema.with_metadata({**other, METADATA_KEY: json.dumps(meta, sort_keys=True).encode()})
 
 
 def update_metadata(table: pa.Table, **changes: Any) -> pa.Table:
