@@ -232,6 +232,11 @@ def test_thesis_config_dry_run_lists_the_full_dag_without_data_or_network(tmp_pa
     assert counts == {"download": "13", "extract": "13", "convert": "20", "summary": "1"}
     for name in THESIS:
         assert f"results/tiles/{name}/" in result.stdout
+    # Chapter 3's grid: 2 datasets x 6 settings x 3 networks, and 5 image sets per split
+    # (SemanticPOSS's 2 splits, RELLIS-3D's 3)
+    chapter3 = dict(re.findall(r"^(range_images|train_range|evaluate_range|chapter3_report)\s+(\d+)$",
+                               result.stdout, re.M))
+    assert chapter3 == {"range_images": "25", "train_range": "36", "evaluate_range": "36", "chapter3_report": "2"}
     assert not (tmp_path / "resources").exists()
 
 

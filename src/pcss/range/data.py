@@ -23,10 +23,10 @@ import numpy as np
 import torch
 
 from pcss.range.bands import BandStats, normalise
-from pcss.range.frames import RangeFrame, load_frame
+from pcss.range.frames import RangeFrame, RangeImage, load_image
 
 
-def select_bands(frame: RangeFrame, names: Sequence[str]) -> np.ndarray:
+def select_bands(frame: RangeFrame | RangeImage, names: Sequence[str]) -> np.ndarray:
     """(len(names), H, W) float32 of the frame's bands, in the order asked."""
     missing = [n for n in names if n not in frame.band_names]
     if missing:
@@ -75,7 +75,7 @@ class RangeImages(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return len(self.paths)
 
-    def item(self, frame: RangeFrame, index: int) -> dict[str, torch.Tensor]:
+    def item(self, frame: RangeFrame | RangeImage, index: int) -> dict[str, torch.Tensor]:
         image, labels, mask = select_bands(frame, self.bands), frame.labels, frame.mask
         if any(self.augment.values()):
             rng = np.random.default_rng([self.seed, self.epoch, index])
@@ -85,4 +85,4 @@ class RangeImages(torch.utils.data.Dataset):
                 "target": torch.from_numpy(np.ascontiguousarray(labels).astype(np.int64))}
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
-        return self.item(load_frame(self.paths[index]), index)
+        return self.item(load_image(self.paths[index]), index)

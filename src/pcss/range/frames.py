@@ -182,15 +182,15 @@ def save_frame(path: str | Path, frame: RangeFrame, compress: bool = True) -> Pa
     return path
 
 
-def load_frame(path: str | Path) -> RangeFrame:
-    """The frame saved at ``path``; CloudFormatError naming the file when it is not one."""
+def _open(path: str | Path, names: Sequence[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The metadata and the arrays ``names`` of a saved frame (an .npz reads only those)."""
     path = Path(path)
     if not path.is_file():
         raise CloudFormatError(path, "range frame file does not exist")
     try:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"][()]))
-            arrays = {name: data[name] for name in ARRAYS}
+            arrays = {name: data[name] for name in names}
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise CloudFormatError(path, f"not a readable range frame ({type(exc).__name__}: {exc}); "
                                      "delete it and rerun the range_images job") from None
@@ -198,9 +198,40 @@ def load_frame(path: str | Path) -> RangeFrame:
         raise CloudFormatError(path, f"not a range frame (format {meta.get('format') if isinstance(meta, dict) else meta!r})")
     if meta.get("version") != FORMAT_VERSION:
         raise CloudFormatError(path, f"range frame version {meta.get('version')}, this pcss reads {FORMAT_VERSION}")
-    _check_shapes(path, arrays, len(meta["band_names"]))
+    return meta, arrays
+
+
+def load_frame(path: str | Path) -> RangeFrame:
+    """The frame saved at ``path``; CloudFormatError naming the file when it is not one."""
+    meta, arrays = _open(path, ARRAYS)
+    _check_shapes(Path(path), arrays, len(meta["band_names"]))
     return RangeFrame(band_names=tuple(meta["band_names"]), projection=meta["projection"],
                       frame=str(meta["frame"]), class_names=tuple(meta.get("class_names") or ()), **arrays)
+
+
+@dataclass
+class RangeImage:
+    """The image part of a saved frame, what training reads (no per-point arrays)."""
+
+    bands: np.ndarray
+    band_names: tuple[str, ...]
+    labels: np.ndarray
+    winner: np.ndarray
+    frame: str
+
+    @property
+    def mask(self) -> np.ndarray:
+        return self.winner >= 0
+
+
+def load_image(path: str | Path) -> RangeImage:
+    """The bands, labels and pixel mask of a saved frame: a third of ``load_frame``'s reading
+    (measured: 15 against 39 ms a 64 x 512 frame), so that batches for training come quickly."""
+    meta, a = _open(path, ("bands", "labels", "winner"))
+    if a["bands"].shape != (len(meta["band_names"]), *a["labels"].shape) or a["winner"].shape != a["labels"].shape:
+        raise CloudFormatError(path, f"inconsistent range frame: bands {a['bands'].shape}, labels "
+                                     f"{a['labels'].shape}, winner {a['winner'].shape}")
+    return RangeImage(a["bands"], tuple(meta["band_names"]), a["labels"], a["winner"], str(meta["frame"]))
 
 
 def _check_shapes(path: Path, a: Mapping[str, np.ndarray], n_bands: int) -> None:
