@@ -154,24 +154,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     own = argv is None   # this process's own command line (the console script, python -m)
     argv = sys.argv[1:] if argv is None else list(argv)
     named = _named(argv)
-    collector = own and bool(set(named) & set(_FEW_COLLECTIONS))
-    if collector:
+    process = own and named == ["features"]   # settings of the process itself (see below)
+    if process:
         gc.set_threshold(*_THRESHOLDS)
     args = build_parser(named).parse_args(argv)
+    if process:
+        from pcss.features.cli import prepare_process
+
+        prepare_process(args)
     try:
         return _run(args)
     finally:
-        if collector:
+        if process:
             gc.freeze()
 
 
-# Commands whose process runs with few garbage collections: numba's import, initialisation and
+# A `pcss features` process runs with few garbage collections: numba's import, initialisation and
 # cache loads make some 120,000 long-lived objects, which Python's default thresholds (700, 10,
 # 10) scan 273 times in a features run (0.10-0.15 s; 0.03 s with these thresholds, one
 # collection, the same peak memory; a first run that compiles the kernels: 1.0 -> 0.4 s, +15 MB),
 # and the interpreter's teardown scans once more unless they are frozen at the end (0.20-0.26 s
-# -> 0.03 s). Only for the process's own command line: a caller of main() keeps its collector.
-_FEW_COLLECTIONS = ("features",)
+# -> 0.03 s); its other settings: pcss.features.cli.prepare_process. Only for the process's own
+# command line: a caller of main() keeps its collector, environment and imports as they were.
 _THRESHOLDS = (100_000, 50, 50)
 
 

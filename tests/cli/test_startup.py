@@ -14,12 +14,14 @@ HEAVY = ("numpy", "pyarrow", "pandas", "numba", "scipy", "sklearn", "matplotlib"
 
 
 def _modules_after(args: list[str], tmp_path) -> set[str]:
-    """Top-level names of the modules a fresh interpreter holds after ``pcss ARGS``."""
+    """Top-level names of the modules a fresh interpreter holds after ``pcss ARGS`` (main()
+    reading the process's command line, as the console script does)."""
     listing = tmp_path / "modules.json"
     code = ("import json, sys\n"
             "from pcss.cli import main\n"
+            f"sys.argv = ['pcss', *{args!r}]\n"
             "try:\n"
-            f"    main({args!r})\n"
+            "    main()\n"
             "except SystemExit:\n"
             "    pass\n"
             f"open({str(listing)!r}, 'w').write(json.dumps(sorted(sys.modules)))\n")
@@ -93,11 +95,13 @@ def test_a_features_run_from_las_loads_no_pandas_scipy_linalg_or_requests(tmp_pa
     assert _loaded(modules, ("pandas", "scipy.linalg", "requests")) == []
 
 
-def test_features_collects_less_in_its_own_process_only(tmp_path):
+def test_features_settings_are_for_its_own_process_only(tmp_path, monkeypatch):
     """`pcss features` as a process collects garbage rarely (numba's 120,000 long-lived objects
-    were scanned 273 times: 0.1 s) and freezes what it holds before the interpreter's teardown
-    (whose collections would scan it all: 0.2 s); main() called in a process leaves both."""
+    were scanned 273 times: 0.1 s), freezes what it holds before the interpreter's teardown
+    (whose collections would scan it all: 0.2 s) and lets OpenMP threads wait passively unless
+    told otherwise; main() called in a process leaves all three."""
     import gc
+    import os
 
     import numpy as np
 
@@ -109,13 +113,19 @@ def test_features_collects_less_in_its_own_process_only(tmp_path):
     args = ["features", str(src), str(out), "--radii", "0.5", "--features", "planarity"]
     code = ("import gc, sys\nfrom pcss.cli import main\n"
             f"sys.argv = ['pcss', *{args!r}]\n"
-            "assert main() == 0\nprint(gc.get_freeze_count(), gc.get_threshold()[0])\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    frozen, threshold = map(int, proc.stdout.split()[-2:])
-    assert frozen > 0 and threshold > 700
+            "assert main() == 0\nimport os\n"
+            "print(gc.get_freeze_count(), gc.get_threshold()[0], os.environ.get('OMP_WAIT_POLICY'))\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    for given, expected in ((None, "PASSIVE"), ("ACTIVE", "ACTIVE")):
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env=env if given is None else {**env, "OMP_WAIT_POLICY": given})
+        assert proc.returncode == 0, proc.stderr
+        frozen, threshold, policy = proc.stdout.split()[-3:]
+        assert int(frozen) > 0 and int(threshold) > 700 and policy == expected
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
     before = gc.get_freeze_count(), gc.get_threshold()
     assert main(args) == 0 and (gc.get_freeze_count(), gc.get_threshold()) == before
+    assert "OMP_WAIT_POLICY" not in os.environ
 
 
 def test_the_full_parser_is_still_available():

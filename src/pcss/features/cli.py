@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 import numpy as np
@@ -48,7 +49,6 @@ def _spec(option: str, make, *values) -> Neighbourhood:
 
 
 def run_features(args: argparse.Namespace) -> None:
-    _lean_imports(args)
     refuse_overwriting_inputs(args.output, args.input)
     specs = specs_from_args(args)
     try:
@@ -89,18 +89,25 @@ def run_features(args: argparse.Namespace) -> None:
     print(f"{args.output}: {len(xyz)} points, {ncolumns} feature columns")
 
 
-def _lean_imports(args: argparse.Namespace) -> None:
-    """Two imports of the ``pcss features`` process without a module it never uses (measured in
-    fresh processes):
+def prepare_process(args: argparse.Namespace) -> None:
+    """What a ``pcss features`` process sets for itself before it runs (``pcss.cli.main`` calls
+    this for the process's own command line only; measured in fresh processes):
 
+    - OpenMP threads wait passively (``OMP_WAIT_POLICY=PASSIVE``, unless OMP_WAIT_POLICY or
+      GOMP_SPINCOUNT is set): numba's threads otherwise spin at each parallel loop's end and
+      between loops (GNU OpenMP: up to 300,000 spins), 0.3-0.4 s of CPU in a run, taken from
+      the thread with work wherever another job holds a core (6 alternating runs with one
+      core taken: 3.50 -> 3.06 s; 20 small computations between sleeps: CPU 1.0 -> 0.05 s);
     - numba's first compile or cache load imports ``numba.np.arraymath``, which imports
       scipy.linalg only to learn whether BLAS is there (for np.correlate / np.convolve): 0.14-0.22
       s, a third of the kernels' first call; the kernels use no BLAS, so the check fails here;
     - laspy (for a LAS/LAZ input) imports requests, 0.06 s, to read COPC files over HTTP.
 
-    Both modules stay importable afterwards. Not done in the library: another numba function
-    or laspy user of the same process would lose BLAS or HTTP there.
+    Both modules stay importable afterwards. Not done in the library: another OpenMP, numba or
+    laspy user of the same process would lose its spinning, BLAS or HTTP there.
     """
+    if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+        os.environ["OMP_WAIT_POLICY"] = "PASSIVE"   # read when numba first loads OpenMP
     _import_without("numba.np.arraymath", "scipy.linalg.cython_blas")
     try:
         las = (args.format or io.infer_format(args.input)) == "las"
