@@ -85,8 +85,8 @@ classic:
 
 # Chapter 3 (pcss.range; pcss/data/schemas/range.schema.yaml): U-Net, SegNet and SegUNet3D on
 # the synthetic 64-beam frames at one width and one segment size, demo-sized: the architectures
-# as published at an eighth of their width (8 base channels instead of 64), 6 epochs of 20 steps
-# of 4 images (the thesis: 20 epochs over every training frame). One frame of the four training
+# as published at an eighth of their width (8 base channels instead of 64), 8 epochs of 20 steps
+# of 2 images (the thesis: 20 epochs over every training frame, batch 16 at this width). One frame of the four training
 # frames is held back for validation. Tables 3.1, 3.3, 3.5 and 3.7 (this dataset in SemanticPOSS's
 # layout: the published values beside this run's) and Figures 3.6-3.7 go to
 # results/report/chapter3/synthetic_frames/.
@@ -96,11 +96,11 @@ range:
     unet: {base_channels: 8}
     segnet: {base_channels: 8}
     segunet3d: {base_channels: 8}
-  # Adam at 0.003 in place of the thesis's SGD at 0.001: 120 steps from scratch are far too few
-  # for SGD to train the 26-layer SegNet (measured: OA 0.22 on the test frames, below the 0.33
-  # of the majority class; with Adam 0.66)
-  training: {epochs: 6, steps_per_epoch: 20, optimizer: adam, lr: 0.003}
-  batch_size: {512: 4}
+  # Adam at 0.003 in place of the thesis's SGD at 0.001: a few hundred steps from scratch are far
+  # too few for SGD to train the 26-layer SegNet (measured: OA 0.22 on the test frames, below
+  # the 0.33 of the majority class; with Adam 0.53-0.66)
+  training: {epochs: 8, steps_per_epoch: 20, optimizer: adam, lr: 0.003}
+  batch_size: {512: 2}
   experiments:
     synthetic_frames:
       train: [train]

@@ -59,7 +59,7 @@ SNAKEMAKE = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile")]
 CI_FLAGS = ["--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "5",
             "--slurm-keep-successful-logs"]
 LOCAL_TIMEOUT = 600
-SLURM_TIMEOUT = 600
+SLURM_TIMEOUT = 900   # one pretend GPU: the demo's three trainings run one after another
 CORRUPT = Path("mls/oakland_part3_an.xyz_label_conf")
 # The demo's datasets that the check runs (both runs, the same config): a synthetic scene (rule
 # synthetic_scene), the Oakland sample (features per tile, ranking; the one made to fail) and a
@@ -127,6 +127,13 @@ def check_config(work: Path) -> Path:
     cfg = prune(cfg, None)
     # A stage whose per-dataset mapping lost every entry (no experiment on these datasets) goes.
     cfg = {k: v for k, v in cfg.items() if k not in emptied}
+    # Chapter 3's trainings ask for the GPU, and the cluster has one pretend GPU: its three jobs
+    # run one after another, about 5 minutes more on two cores. They run in the demo test and in
+    # .ci/demo_alone.sh; PCSS_SLURM_CHECK_RANGE=1 puts them here too (measured 2026-12-15: 12
+    # SLURM jobs, the GPU rules in the GPU partition, results/ equal to the local run's).
+    if "range" in cfg and os.environ.get("PCSS_SLURM_CHECK_RANGE") != "1":
+        cfg.pop("range")
+        emptied.append("range")
     path = work / "config.yaml"
     path.write_text(yaml.safe_dump(cfg, sort_keys=False))
     note(f"config: the demo's {', '.join(sorted(keep))}" + (f", without {', '.join(emptied)}" if emptied else "")
@@ -160,8 +167,20 @@ def node_memory() -> int:
     return int(m.group(1)) if m else 0
 
 
+# Rules that ask for a GPU (workflow/rules/resources.smk: gpu_resources()); their jobs go to the GPU partition.
+GPU_RULES = {"train_range", "evaluate_range"}
+
+
+def expected_partition(log: str, partition: str) -> str:
+    """The partition a job's log says it belongs in: a GPU rule's log folder is rule_<name>."""
+    rule = Path(log).parent.name.removeprefix("rule_")
+    gpu = os.environ.get("PCSS_SLURM_GPU_PARTITION")
+    return gpu if gpu and rule in GPU_RULES else partition
+
+
 def slurm_evidence(text: str, workdir: Path, cluster: Path, partition: str, want_failed: bool = False) -> dict[str, str]:
-    """Every job Snakemake submitted: its SLURM log, and its record in the job completion log."""
+    """Every job Snakemake submitted: its SLURM log, and its record in the job completion log
+    (in ``partition``, or the GPU partition for the rules that ask for a GPU)."""
     jobs = dict(SUBMITTED.findall(text))
     if not jobs:
         fail("no job was submitted to SLURM (no 'submitted with SLURM jobid' in Snakemake's output)")
@@ -184,8 +203,9 @@ def slurm_evidence(text: str, workdir: Path, cluster: Path, partition: str, want
             fail(f"SLURM job {jobid}: no record in {cluster}/jobcomp.log")
             continue
         states[jobid] = rec.get("JobState")
-        if rec.get("Partition") != partition:
-            fail(f"SLURM job {jobid} ran in partition {rec.get('Partition')}, not {partition}")
+        want = expected_partition(log, partition)
+        if rec.get("Partition") != want:
+            fail(f"SLURM job {jobid} ({Path(log).parent.name}) ran in partition {rec.get('Partition')}, not {want}")
         if not rec.get("TimeLimit", "").isdigit():
             fail(f"SLURM job {jobid}: time limit {rec.get('TimeLimit')} (the job's runtime did not reach sbatch)")
         mem = re.search(r"mem=(\d+)M", rec.get("Tres", ""))
@@ -193,7 +213,8 @@ def slurm_evidence(text: str, workdir: Path, cluster: Path, partition: str, want
             fail(f"SLURM job {jobid}: TRES {rec.get('Tres')} (the job's mem_mb did not reach sbatch)")
     counts = {s: list(states.values()).count(s) for s in sorted(set(states.values()))}
     note(f"{len(jobs)} SLURM jobs ({', '.join(f'{n} {s}' for s, n in counts.items())}), ids "
-         f"{', '.join(sorted(jobs, key=int))}: each with its log, partition {partition}, a time limit and --mem")
+         f"{', '.join(sorted(jobs, key=int))}: each with its log, partition {partition} (GPU rules: the GPU "
+         f"partition), a time limit and --mem")
     if want_failed and "FAILED" not in states.values():
         fail("no SLURM job ended FAILED although a rule was made to fail")
     return jobs
@@ -230,11 +251,30 @@ def without_timings(x):
     return x
 
 
+def _tensors_as_bytes(x):
+    """A checkpoint's tensors as (dtype, shape, bytes), so that two checkpoints compare with ==."""
+    import torch
+
+    if isinstance(x, torch.Tensor):
+        return (str(x.dtype), tuple(x.shape), x.cpu().contiguous().numpy().tobytes())
+    if isinstance(x, dict):
+        return {k: _tensors_as_bytes(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_tensors_as_bytes(v) for v in x]
+    return x
+
+
 def normalised(path: Path):
-    """What must be equal between two runs: JSON without timings; SVG without the date and the
-    per-process random ids matplotlib gives clip paths and markers (svg.hashsalt unset)."""
+    """What must be equal between two runs: JSON without timings; a torch checkpoint (.pt, read
+    with weights_only) without the epochs' wall-clock seconds in its history; SVG without the
+    date and the per-process random ids matplotlib gives clip paths and markers (svg.hashsalt
+    unset)."""
     if path.suffix == ".json":
         return without_timings(json.loads(path.read_text()))
+    if path.suffix == ".pt":
+        import torch
+
+        return without_timings(_tensors_as_bytes(torch.load(path, weights_only=True, map_location="cpu")))
     if path.suffix == ".svg":
         text = re.sub(r"<dc:date>[^<]*</dc:date>", "", path.read_text())
         ids: dict[str, str] = {}
