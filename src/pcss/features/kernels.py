@@ -15,6 +15,13 @@ below); the features are functions of the primitives (``registry.py``). Design:
   (hundreds of neighbours) take the masked passes straight over the column slices.
 - Covariance divisor: n (population), the thesis's eqs. 2.13 and 4.4 (its eq. 3.4 prints
   n - 1); only sum_of_eigenvalues and the raw eigenvalues depend on the choice.
+- No array views handed to called functions in the per-point loops: numba counts references
+  to an array's memory with atomic updates, and a view passed to a function that is not
+  inlined costs two, on a cache line that every thread writes when the array is shared (the
+  primitives ``out``). Functions get the whole array and the indices (``acc, s``,
+  ``out, t``), and the small ones are inlined; a buffer is not reassigned in a loop (that too
+  counts references). In a profile of the airborne benchmark these updates had been a fifth
+  of the samples.
 
 numba caches compiled code per source file: the kernels depend only on this file, so keep
 the eigen solver here (a change in another module would not invalidate this file's cache).
@@ -283,32 +290,36 @@ def _gap(v, lo, h):
 
 # --- primitives from moments -----------------------------------------------------------------
 
-@nb.njit(**_JIT)
-def _finish(acc, radius, rx, ry, rz, rough, out):
-    """Primitives from moments ``acc`` (n, S1[3], S2[6], zmin, zmax) into ``out``."""
-    n = acc[0]
-    out[P_N] = n
-    out[P_DZ] = acc[11] - acc[10]
-    out[P_R] = radius
-    out[P_RX], out[P_RY], out[P_RZ] = rx, ry, rz
-    out[P_ROUGH] = np.nan
+@nb.njit(**_INLINE)
+def _finish(acc, s, radius, rx, ry, rz, rough, out, t):
+    """Primitives from the moments ``acc[s]`` (n, S1[3], S2[6], zmin, zmax) into ``out[t, s]``
+    (the arrays and indices are passed, not views: a view of an array shared by the threads
+    costs two atomic reference count updates on a cache line that they all write)."""
+    n = acc[s, 0]
+    out[t, s, P_N] = n
+    out[t, s, P_DZ] = acc[s, 11] - acc[s, 10]
+    out[t, s, P_R] = radius
+    out[t, s, P_RX], out[t, s, P_RY], out[t, s, P_RZ] = rx, ry, rz
+    out[t, s, P_ROUGH] = np.nan
     if n < 3.0:              # no plane, no normal: every eigen feature is NaN (registry rule)
-        out[P_L1] = out[P_L2] = out[P_L3] = out[P_NX] = out[P_NY] = out[P_NZ] = np.nan
+        for k in (P_L1, P_L2, P_L3, P_NX, P_NY, P_NZ):
+            out[t, s, k] = np.nan
         return
     w = 1.0 / n
-    mx, my, mz = acc[1] * w, acc[2] * w, acc[3] * w
-    l1, l2, l3, ex, ey, ez = eig3(acc[4] * w - mx * mx, acc[5] * w - mx * my, acc[6] * w - mx * mz,
-                                  acc[7] * w - my * my, acc[8] * w - my * mz, acc[9] * w - mz * mz)
-    out[P_L1], out[P_L2], out[P_L3] = max(l1, 0.0), max(l2, 0.0), max(l3, 0.0)
-    out[P_NX], out[P_NY], out[P_NZ] = ex, ey, ez
+    mx, my, mz = acc[s, 1] * w, acc[s, 2] * w, acc[s, 3] * w
+    l1, l2, l3, ex, ey, ez = eig3(acc[s, 4] * w - mx * mx, acc[s, 5] * w - mx * my,
+                                  acc[s, 6] * w - mx * mz, acc[s, 7] * w - my * my,
+                                  acc[s, 8] * w - my * mz, acc[s, 9] * w - mz * mz)
+    out[t, s, P_L1], out[t, s, P_L2], out[t, s, P_L3] = max(l1, 0.0), max(l2, 0.0), max(l3, 0.0)
+    out[t, s, P_NX], out[t, s, P_NY], out[t, s, P_NZ] = ex, ey, ez
     if rough and n >= 4.0:   # the plane of the neighbours without the point (offset 0) itself
         w = 1.0 / (n - 1.0)
-        mx, my, mz = acc[1] * w, acc[2] * w, acc[3] * w
-        f1, _, _, fx, fy, fz = eig3(acc[4] * w - mx * mx, acc[5] * w - mx * my,
-                                    acc[6] * w - mx * mz, acc[7] * w - my * my,
-                                    acc[8] * w - my * mz, acc[9] * w - mz * mz)
+        mx, my, mz = acc[s, 1] * w, acc[s, 2] * w, acc[s, 3] * w
+        f1, _, _, fx, fy, fz = eig3(acc[s, 4] * w - mx * mx, acc[s, 5] * w - mx * my,
+                                    acc[s, 6] * w - mx * mz, acc[s, 7] * w - my * my,
+                                    acc[s, 8] * w - my * mz, acc[s, 9] * w - mz * mz)
         if f1 > 0.0:         # else the other points coincide: no plane
-            out[P_ROUGH] = abs(mx * fx + my * fy + mz * fz)
+            out[t, s, P_ROUGH] = abs(mx * fx + my * fy + mz * fz)
 
 
 _FAST = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
@@ -412,8 +423,8 @@ def _gather_all(i, xs, ys, zs, start, nx, ny, h, rho, buf):
 # --- moments ---------------------------------------------------------------------------------
 
 @nb.njit(**_FAST)
-def _sums(buf, cnt, cut2, acc):
-    """n, S1, S2 of the buffered offsets with d2 <= cut2 into acc[:10] (vectorised pass)."""
+def _sums(buf, cnt, cut2, acc, s):
+    """n, S1, S2 of the buffered offsets with d2 <= cut2 into acc[s, :10] (vectorised pass)."""
     bx, by, bz, bd = buf[0], buf[1], buf[2], buf[3]
     n = sx = sy = sz = sxx = sxy = sxz = syy = syz = szz = 0.0
     for j in range(cnt):
@@ -429,13 +440,13 @@ def _sums(buf, cnt, cut2, acc):
         syy += y * y
         syz += y * z
         szz += z * z
-    acc[0], acc[1], acc[2], acc[3] = n, sx, sy, sz
-    acc[4], acc[5], acc[6], acc[7], acc[8], acc[9] = sxx, sxy, sxz, syy, syz, szz
+    acc[s, 0], acc[s, 1], acc[s, 2], acc[s, 3] = n, sx, sy, sz
+    acc[s, 4], acc[s, 5], acc[s, 6], acc[s, 7], acc[s, 8], acc[s, 9] = sxx, sxy, sxz, syy, syz, szz
 
 
 @nb.njit(**_FAST)
-def _zrange(buf, cnt, cut2, acc):
-    """z min, z max of the buffered offsets with d2 <= cut2 into acc[10:12].
+def _zrange(buf, cnt, cut2, acc, s):
+    """z min, z max of the buffered offsets with d2 <= cut2 into acc[s, 10:12].
 
     Four independent min / max chains (LLVM does not vectorise these reductions; one chain
     would wait on every compare).
@@ -456,8 +467,8 @@ def _zrange(buf, cnt, cut2, acc):
     for j in range(cnt & ~3, cnt):
         p0 = 0.0 if bd[j] <= cut2 else _FAR
         lo0, hi0 = min(lo0, bz[j] + p0), max(hi0, bz[j] - p0)
-    acc[10] = min(min(lo0, lo1), min(lo2, lo3))
-    acc[11] = max(max(hi0, hi1), max(hi2, hi3))
+    acc[s, 10] = min(min(lo0, lo1), min(lo2, lo3))
+    acc[s, 11] = max(max(hi0, hi1), max(hi2, hi3))
 
 
 @nb.njit(**_FAST)
@@ -476,14 +487,34 @@ def _compact(buf, cnt, cut2):
     return c
 
 
-@nb.njit(**_JIT)
-def _moments(buf, cnt, cut2, zrange, acc):
-    """Moments of the buffered offsets with d2 <= cut2 (z range only if asked; else NaN)."""
-    _sums(buf, cnt, cut2, acc)
+@nb.njit(**_INLINE)
+def _moments(buf, cnt, cut2, zrange, acc, s):
+    """Moments of the buffered offsets with d2 <= cut2 into acc[s] (z range only if asked;
+    else NaN)."""
+    _sums(buf, cnt, cut2, acc, s)
     if zrange:
-        _zrange(buf, cnt, cut2, acc)
+        _zrange(buf, cnt, cut2, acc, s)
     else:
-        acc[10] = acc[11] = np.nan
+        acc[s, 10] = acc[s, 11] = np.nan
+
+
+@nb.njit(**_INLINE)
+def _nested_moments(buf, cnt, r2, zrange, acc):
+    """Moments of the buffered neighbours at every radius r2[s], the largest first, each on
+    the one before's compacted buffer, into acc[s]."""
+    ns = r2.size
+    for s in range(ns - 1, -1, -1):
+        if s < ns - 1:
+            cnt = _compact(buf, cnt, r2[s])
+        _moments(buf, cnt, r2[s], zrange, acc, s)
+
+
+@nb.njit(**_JIT)
+def _grown_moments(i, xs, ys, zs, start, nx, ny, h, rho, cnt, r2, zrange, acc):
+    """``_nested_moments`` of point i's cnt neighbours within rho, through a buffer of its own."""
+    buf = np.empty((4, 2 * cnt + 1))
+    cnt = _gather_rows(i, xs, ys, zs, start, nx, ny, h, rho, buf)
+    _nested_moments(buf, cnt, r2, zrange, acc)
 
 
 # --- radius kernel: all radii from one search ------------------------------------------------
@@ -603,20 +634,17 @@ def radius_primitives(xs, ys, zs, start, nx, ny, h, radii, qpos, origin, rough, 
             if direct:
                 _direct_moments(i, xs, ys, zs, start, nx, ny, h, r2, zrange, acc)
             else:
-                while True:
-                    cnt = _gather_rows(i, xs, ys, zs, start, nx, ny, h, radii[ns - 1], buf)
-                    if cnt < buf.shape[1]:
-                        break
-                    buf = np.empty((4, 2 * cnt + 1))
-                for s in range(ns - 1, -1, -1):   # largest first, each on the one before's
-                    if s < ns - 1:
-                        cnt = _compact(buf, cnt, r2[s])
-                    _moments(buf, cnt, r2[s], zrange, acc[s])
+                cnt = _gather_rows(i, xs, ys, zs, start, nx, ny, h, radii[ns - 1], buf)
+                if cnt < buf.shape[1]:
+                    _nested_moments(buf, cnt, r2, zrange, acc)
+                else:   # more neighbours than the buffer holds: a bigger one, for this point
+                    _grown_moments(i, xs, ys, zs, start, nx, ny, h, radii[ns - 1], cnt, r2, zrange,
+                                   acc)
             rx, ry, rz = xs[i] - origin[0], ys[i] - origin[1], zs[i] - origin[2]
             for s in range(ns):
                 if not zrange:
                     acc[s, 10] = acc[s, 11] = np.nan
-                _finish(acc[s], radii[s], rx, ry, rz, rough, out[t, s])
+                _finish(acc, s, radii[s], rx, ry, rz, rough, out, t)
 
 
 # --- nearest kernel: k nearest within d, or at least m ---------------------------------------
@@ -655,29 +683,29 @@ def _count_within(buf, cnt, cut2):
 
 
 @nb.njit(**_JIT)
-def _moments_first(buf, cnt, cut2, limit, acc):
+def _moments_first(buf, cnt, cut2, limit, acc, s):
     """Moments of the buffered offsets with d2 < cut2, then of those at cut2 while fewer than
     limit (kNN with ties at the k-th distance: exactly k, in the grid's order)."""
-    acc[:10] = 0.0
-    acc[10], acc[11] = np.inf, -np.inf
+    acc[s, :10] = 0.0
+    acc[s, 10], acc[s, 11] = np.inf, -np.inf
     taken = 0
     for sweep in range(2):
         for j in range(cnt):
             d2 = buf[3, j]
             if (d2 < cut2) if sweep == 0 else (d2 == cut2 and taken < limit):
                 dx, dy, dz = buf[0, j], buf[1, j], buf[2, j]
-                acc[0] += 1.0
-                acc[1] += dx
-                acc[2] += dy
-                acc[3] += dz
-                acc[4] += dx * dx
-                acc[5] += dx * dy
-                acc[6] += dx * dz
-                acc[7] += dy * dy
-                acc[8] += dy * dz
-                acc[9] += dz * dz
-                acc[10] = min(acc[10], dz)
-                acc[11] = max(acc[11], dz)
+                acc[s, 0] += 1.0
+                acc[s, 1] += dx
+                acc[s, 2] += dy
+                acc[s, 3] += dz
+                acc[s, 4] += dx * dx
+                acc[s, 5] += dx * dy
+                acc[s, 6] += dx * dz
+                acc[s, 7] += dy * dy
+                acc[s, 8] += dy * dz
+                acc[s, 9] += dz * dz
+                acc[s, 10] = min(acc[s, 10], dz)
+                acc[s, 11] = max(acc[s, 11], dz)
                 taken += 1
 
 
@@ -707,7 +735,7 @@ def nearest_primitives(xs, ys, zs, start, nx, ny, h, distance, k, m, span, qpos,
     for b in nb.prange((qpos.size + block - 1) // block):
         buf = np.empty((4, 1024))
         scratch = np.empty(1024)
-        acc = np.empty(12)
+        acc = np.empty((1, 12))
         guess = distance
         for t in range(b * block, min((b + 1) * block, qpos.size)):
             i = qpos[t]
@@ -724,9 +752,9 @@ def nearest_primitives(xs, ys, zs, start, nx, ny, h, distance, k, m, span, qpos,
                 cut = _kth_smallest(scratch, cnt, min(need, cnt))
                 support = max(math.sqrt(cut), 0.0 if k > 0 else distance)
             if k > 0 and cnt > k and _count_within(buf, cnt, cut) > k:
-                _moments_first(buf, cnt, cut, k, acc)   # ties at the k-th: exactly k, spatial order
+                _moments_first(buf, cnt, cut, k, acc, 0)   # ties at the k-th: exactly k, spatial order
             else:
-                _moments(buf, cnt, cut, zrange, acc)    # everything within the cut
+                _moments(buf, cnt, cut, zrange, acc, 0)    # everything within the cut
             guess = support
             rx, ry, rz = xs[i] - origin[0], ys[i] - origin[1], zs[i] - origin[2]
-            _finish(acc, support, rx, ry, rz, rough, out[t, 0])
+            _finish(acc, 0, support, rx, ry, rz, rough, out, t)
