@@ -174,18 +174,33 @@ def _counting_sort(keys, nkeys):
     return order, start
 
 
+_INSERTION = 32   # columns of at most this many points are sorted by insertion
+
+
 @nb.njit(parallel=True, **_JIT)
 def _sort_columns_by_z(order, start, xyz, z0):
     """Within each column, reorder ``order`` by the centred z (z - z0; stable), blocks of
-    columns per task."""
+    columns per task. Short columns (most: 7 points on average in the airborne benchmark) by
+    insertion in place, long ones by merge sort: both stable, so the same order; the merge
+    sort's four arrays per column had been most of the grid's time."""
     ncol, block = start.size - 1, 4096
     for g in nb.prange((ncol + block - 1) // block):
         for c in range(g * block, min((g + 1) * block, ncol)):
             a, b = start[c], start[c + 1]
-            if b - a > 1:
+            if b - a > _INSERTION:
                 seg = order[a:b].copy()
                 idx = np.argsort(xyz[seg, 2] - z0, kind="mergesort")
                 order[a:b] = seg[idx]
+            else:
+                for j in range(a + 1, b):
+                    v = order[j]
+                    key = xyz[v, 2] - z0
+                    k = j - 1
+                    while k >= a and xyz[order[k], 2] - z0 > key:   # strictly: stable
+                        order[k + 1] = order[k]
+                        k -= 1
+                    order[k + 1] = v
+
 
 
 def build_grid(xyz: np.ndarray, shift: np.ndarray, h: float):
