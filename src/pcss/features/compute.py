@@ -21,7 +21,7 @@ from pcss.features import kernels, registry
 from pcss.features.columns import column, count_column, spec_columns
 from pcss.features.neighbourhoods import Neighbourhood
 
-CHUNK = 1 << 16   # query points per chunk of primitives (5 scales: 33 MB of float64)
+CHUNK = 1 << 15   # query points per chunk of primitives (5 scales: 17 MB of float64; see BATCH)
 
 
 @contextlib.contextmanager
@@ -287,7 +287,11 @@ def _add_columns(out: dict, spec: Neighbourhood, nbhd: list[str], counts, feats)
             row += 1
 
 
-BATCH = 1 << 18   # rows of a batch in feature_batches (50 int32 / float32 columns: 52 MB)
+# Rows of a batch in feature_batches (50 int32 / float32 columns: 26 MB). Fresh memory is slow
+# to come by on the benchmark's machine: pcss features with 2^15-point chunks and 2^17-row
+# batches against 2^16 / 2^18, 6 alternating runs: wall 3.76 s against 4.16 s (median), system
+# CPU 0.26 s against 0.55 s, peak 300 MB against 346 MB.
+BATCH = 1 << 17
 
 
 def feature_batches(xyz: np.ndarray, specs, features=None, threads: int | None = None, *,
