@@ -65,6 +65,10 @@ def test_las_with_canonical_extra_bytes_goes_through_the_table(tmp_path):
     _assert_as_read(path)
 
 
+def test_a_las_without_points(tmp_path):
+    _assert_as_read(_written(tmp_path, "a.las", io.make_table({c: np.empty(0) for c in "xyz"})))
+
+
 def test_real_las(shared_data):
     _assert_as_read(shared_data / "als" / "autzen_class.las")
 

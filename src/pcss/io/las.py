@@ -65,7 +65,7 @@ def xyz_las(path: str | Path, intensity: bool = False,
     through ``read_las``. Saves the table's columns and their conversions (``pcss features``).
     """
     path = Path(path)
-    header, points = _read_all(path, spec)
+    header, points = _read_all(path, spec, mapped=True)
     stored = _stored(header)
     name = stored.get("classification", "label")
     extras = _extra_columns(points, header.point_format)
@@ -97,13 +97,24 @@ def iter_las(path: str | Path, chunk_points: int, **spec: Any) -> Iterator[pa.Ta
             yield _table(path, reader.header, points)
 
 
-def _read_all(path: Path, spec: dict) -> tuple[laspy.LasHeader, Any]:
-    """The header and every point of a LAS/LAZ file (checked: options, size, readability)."""
+def _read_all(path: Path, spec: dict, mapped: bool = False) -> tuple[laspy.LasHeader, Any]:
+    """The header and every point of a LAS/LAZ file (checked: options, size, readability).
+
+    ``mapped``: an uncompressed file's points are laspy's record over a read-only map of the
+    file instead of a copy in memory (the same bytes; the pages are the file's cache, no
+    fresh memory: 28 MB for the benchmark's 990,000 points); for a caller that copies what it
+    needs out before the record goes.
+    """
     _no_options(path, spec)
     with _open(path) as reader:
         header = reader.header
         _check_size(path, header)
-        return header, _guard(path, lambda: reader.read_points(header.point_count))
+        if not (mapped and header.point_count and not header.are_points_compressed):
+            return header, _guard(path, lambda: reader.read_points(header.point_count))
+    data = _guard(path, lambda: np.memmap(path, dtype=header.point_format.dtype(), mode="r",
+                                          offset=header.offset_to_point_data,
+                                          shape=(header.point_count,)))
+    return header, laspy.ScaleAwarePointRecord(data, header.point_format, header.scales, header.offsets)
 
 
 def _no_options(path: Path, spec: dict) -> None:
