@@ -188,8 +188,7 @@ def _features_into(search: _Search, nbhd, qpos, perm, rows, prim, progress):
         part = qpos[t0:t0 + CHUNK]
         P = prim[: part.size]
         search.primitives(part, rough, zrange, P)
-        counts[:, t0:t0 + part.size] = P[:, :, kernels.P_N].T
-        registry.evaluate(P, cols, registry.MIN_NEIGHBOURS, feats, t0)
+        registry.evaluate(P, cols, registry.MIN_NEIGHBOURS, feats, t0, counts)
         if progress is not None:
             progress(part.size)
     kernels.unpermute_rows(rows, perm, numba.get_num_threads())   # spatial -> input order

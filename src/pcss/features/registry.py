@@ -338,8 +338,9 @@ def resolve(names) -> list[str]:
 
 
 @nb.njit(parallel=True, **_JIT)
-def evaluate(P, cols, min_neighbours, out, first):
-    """Write the selected neighbourhood features of primitives ``P`` (nq, S, NP) into ``out``.
+def evaluate(P, cols, min_neighbours, out, first, counts):
+    """Write the selected neighbourhood features of primitives ``P`` (nq, S, NP) into ``out``,
+    and the neighbour counts into ``counts`` (S, ...; int32).
 
     ``cols[s, f]`` is the output row of ``NEIGHBOURHOOD[f]`` at scale s (-1: not wanted);
     query q goes to column ``first + q``. Values are NaN where n < min_neighbours[f].
@@ -349,6 +350,7 @@ def evaluate(P, cols, min_neighbours, out, first):
         for q in range(b * block, min((b + 1) * block, P.shape[0])):
             for s in range(P.shape[1]):
                 p = P[q, s]
+                counts[s, first + q] = np.int32(p[P_N])   # a whole number: exact
                 for f in range(cols.shape[1]):
                     c = cols[s, f]
                     if c >= 0:
