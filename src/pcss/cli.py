@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import os
 import sys
 from typing import Callable, Sequence
 
@@ -159,6 +160,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         gc.set_threshold(*_THRESHOLDS)
     args = build_parser(named).parse_args(argv)
     if process:
+        # numpy's OpenBLAS starts a thread per core on import, which then spins: 0.04-0.06 s of
+        # CPU and 0.03 s of numpy's import (fresh processes, 2 pairs); the command has no BLAS
+        # work. Set before numpy is imported (pcss.features.cli imports it).
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         from pcss.features.cli import prepare_process
 
         prepare_process(args)

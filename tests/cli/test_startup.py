@@ -98,8 +98,8 @@ def test_a_features_run_from_las_loads_no_pandas_scipy_linalg_or_requests(tmp_pa
 def test_features_settings_are_for_its_own_process_only(tmp_path, monkeypatch):
     """`pcss features` as a process collects garbage rarely (numba's 120,000 long-lived objects
     were scanned 273 times: 0.1 s), freezes what it holds before the interpreter's teardown
-    (whose collections would scan it all: 0.2 s) and lets OpenMP threads wait passively unless
-    told otherwise; main() called in a process leaves all three."""
+    (whose collections would scan it all: 0.2 s), lets OpenMP threads wait passively and numpy's
+    BLAS start no threads unless told otherwise; main() called in a process leaves all four."""
     import gc
     import os
 
@@ -114,18 +114,21 @@ def test_features_settings_are_for_its_own_process_only(tmp_path, monkeypatch):
     code = ("import gc, sys\nfrom pcss.cli import main\n"
             f"sys.argv = ['pcss', *{args!r}]\n"
             "assert main() == 0\nimport os\n"
-            "print(gc.get_freeze_count(), gc.get_threshold()[0], os.environ.get('OMP_WAIT_POLICY'))\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
-    for given, expected in ((None, "PASSIVE"), ("ACTIVE", "ACTIVE")):
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                              env=env if given is None else {**env, "OMP_WAIT_POLICY": given})
+            "print(gc.get_freeze_count(), gc.get_threshold()[0], os.environ.get('OMP_WAIT_POLICY'),\n"
+            "      os.environ.get('OPENBLAS_NUM_THREADS'))\n")
+    settings = ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "OPENBLAS_NUM_THREADS")
+    env = {k: v for k, v in os.environ.items() if k not in settings}
+    for given, expected in (({}, ["PASSIVE", "1"]), ({"OMP_WAIT_POLICY": "ACTIVE", "OPENBLAS_NUM_THREADS": "4"},
+                                                    ["ACTIVE", "4"])):
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**env, **given})
         assert proc.returncode == 0, proc.stderr
-        frozen, threshold, policy = proc.stdout.split()[-3:]
-        assert int(frozen) > 0 and int(threshold) > 700 and policy == expected
-    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+        frozen, threshold, *values = proc.stdout.split()[-4:]
+        assert int(frozen) > 0 and int(threshold) > 700 and values == expected
+    for name in settings:
+        monkeypatch.delenv(name, raising=False)
     before = gc.get_freeze_count(), gc.get_threshold()
     assert main(args) == 0 and (gc.get_freeze_count(), gc.get_threshold()) == before
-    assert "OMP_WAIT_POLICY" not in os.environ
+    assert not set(settings) & set(os.environ)
 
 
 def test_the_full_parser_is_still_available():
