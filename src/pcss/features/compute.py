@@ -120,18 +120,28 @@ def _columns_table(spec: Neighbourhood, nbhd: list[str], first_row: int):
     return cols
 
 
+def _extremes(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``xyz.min(axis=0)``, ``xyz.max(axis=0)`` of an (N, 3) array, column by column (an axis-0
+    reduction over rows of three is 5x slower: 23 against 4.5 ms for 990,000 points). The same
+    values: a nonzero extreme has one bit pattern; a zero one, whose sign depends on the
+    order of the reduction (-0.0 against 0.0), comes from the axis-0 reduction itself."""
+    lo = np.array([xyz[:, k].min() for k in range(3)])
+    hi = np.array([xyz[:, k].max() for k in range(3)])
+    return (lo if lo.all() else xyz.min(axis=0)), (hi if hi.all() else xyz.max(axis=0))
+
+
 class _Search:
     """The sorted grid of one cloud, ready for the kernels (coordinates centred at the min)."""
 
     def __init__(self, xyz: np.ndarray, spec: Neighbourhood, sensor_origin):
         self.spec = spec
         xyz = np.ascontiguousarray(xyz)
-        self.shift = xyz.min(axis=0)
+        self.shift, highest = _extremes(xyz)
         n, step = xyz.shape[0], max(1, xyz.shape[0] // 100_000)
-        top = xyz.max(axis=0) - self.shift   # (xyz - shift).max(axis=0): rounding is monotonic
+        top = highest - self.shift   # (xyz - shift).max(axis=0): rounding is monotonic
         self.h, self.direct = _plan(xyz[::step] - self.shift, n, top, spec)
         self.order, self.xs, self.ys, self.zs, self.start, self.nx, self.ny = \
-            kernels.build_grid(xyz, self.shift, self.h)
+            kernels.build_grid(xyz, self.shift, self.h, top)
         self.span = float(np.linalg.norm(top)) + self.h
         self.origin = np.asarray(sensor_origin, np.float64) - self.shift
         self.radii = np.asarray(spec.radii, np.float64)
@@ -319,17 +329,16 @@ def _batches(xyz, specs, names, threads, rows, inputs, progress):
     n, nbhd = xyz.shape[0], _neighbourhood_names(names)
     with _threads(threads):
         searches = [_Search(xyz, spec, inputs["sensor_origin"]) for spec in specs]
-    inverses = []
-    for search in searches:
-        inverses.append(_inverse(search.order))
-        search.order = None
     buffers = [(np.empty(_rows(s.spec, nbhd) * min(rows, n), np.int32), _primitives(s.spec, rows))
                for s in searches]
     for lo in range(0, n, rows):
         hi = min(lo + rows, n)
         out = point_features(xyz, names, np.arange(lo, hi), **inputs)
-        for search, inverse, (buffer, prim) in zip(searches, inverses, buffers):
-            qpos, perm = _query_order(inverse[lo:hi])
+        for search, (buffer, prim) in zip(searches, buffers):
+            # the batch's grid positions, ascending, and the batch row of each: what
+            # _query_order gives for these queries, without a sort
+            qpos = np.flatnonzero((search.order >= lo) & (search.order < hi))
+            perm = search.order[qpos] - lo
             block = buffer[: _rows(search.spec, nbhd) * (hi - lo)].reshape(-1, hi - lo)
             with _threads(threads):
                 counts, feats = _features_into(search, nbhd, qpos, perm, block, prim, progress)

@@ -203,7 +203,7 @@ def _sort_columns_by_z(order, start, xyz, z0):
 
 
 
-def build_grid(xyz: np.ndarray, shift: np.ndarray, h: float):
+def build_grid(xyz: np.ndarray, shift: np.ndarray, h: float, top: np.ndarray | None = None):
     """Sort the points (N, 3), centred by subtracting ``shift`` (their minimum, so that every
     centred coordinate is >= 0), into columns of size h.
 
@@ -211,9 +211,10 @@ def build_grid(xyz: np.ndarray, shift: np.ndarray, h: float):
     j, ``xs/ys/zs`` its centred coordinates (contiguous), and column ``iy * nx + ix`` holds
     sorted points ``start[col]:start[col + 1]``, ascending in z. The centred coordinates are
     computed where they are used (the same float64 differences as ``xyz - shift``), not held
-    as a copy of the cloud.
+    as a copy of the cloud. ``top``: the centred maximum if the caller has it.
     """
-    top = xyz.max(axis=0) - shift     # (xyz - shift).max(axis=0): rounding is monotonic
+    if top is None:
+        top = xyz.max(axis=0) - shift     # (xyz - shift).max(axis=0): rounding is monotonic
     nx, ny = int(math.floor(top[0] / h)) + 1, int(math.floor(top[1] / h)) + 1
     order, start, xs, ys, zs = _grid(xyz, shift, h, nx, nx * ny)
     return order, xs, ys, zs, start, nx, ny
