@@ -37,7 +37,7 @@ from pcss.range.frames import load_frame, make_frame, save_frame
 from pcss.range.networks import build_network, count_parameters
 from pcss.range.postprocess import knn_refine
 from pcss.range.projection import projection_for
-from pcss.results.metrics import confusion_matrix, metrics_json
+from pcss.results.metrics import confusion_matrix, metrics_json, scores
 from pcss.results.run import run_keys
 from pcss.train import (TrainConfig, WeightedCrossEntropy, class_weights, fit, holdout, load_weights,
                         pick_device, predict_logits, save_weights)
@@ -285,16 +285,14 @@ def evaluate_network(model_path: str | Path, images_manifest: str | Path, metric
             figure[f"frame{i}"] = _figure_arrays(frame, image, refined)
     seconds = time.perf_counter() - start
     chosen = cms["knn"] if use_knn else cms["plain"]
-    other = cms["plain"] if use_knn else None
     run = run_keys("range", sidecar["architecture"]["network"], sidecar["setting"], dataset, split,
                    method_label=settings["network_label"], variant_label=sidecar["setting_label"],
                    width=sidecar["projection"].get("width"), bands=sidecar["bands"],
                    feature_spec=sidecar["feature_spec"], postprocess=post.get("use"))
-    from pcss.results.metrics import scores
     extra = {"without_postprocess": _summary(scores(cms["plain"])),
              "postprocess": post, "frames": len(paths), "parameters": sidecar["parameters"],
              "best_epoch": sidecar["best_epoch"], "device": str(device)}
-    if other is None:
+    if not use_knn:
         extra["without_postprocess"]["note"] = "post-processing off: the same matrix"
     result = metrics_json(metrics_path, chosen, names, train_seconds=sidecar["train_seconds"],
                           test_seconds=seconds, dropped=dropped, run=run,
