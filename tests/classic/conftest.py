@@ -13,14 +13,12 @@ from pcss.datasets.registry import load_dataset
 from pcss.io import read
 
 
-@pytest.fixture(scope="session")
-def als_scene(tmp_path_factory):
+def make_als_scene(out, seed: int = 3):
     """(folder, class names, train, test_area1), each area (cloud, r1.5 features, tile, xyz)."""
     from pcss.datasets import synthetic
     from pcss.features import compute_features
 
-    out = tmp_path_factory.mktemp("scene")
-    synthetic.generate_als(synthetic.AlsConfig(length=120.0, width=60.0, density=8.0), 3, out)
+    synthetic.generate_als(synthetic.AlsConfig(length=120.0, width=60.0, density=8.0), seed, out)
     cmap = load_dataset("synthetic_als").class_map()
 
     def area(name):
@@ -32,3 +30,8 @@ def als_scene(tmp_path_factory):
         return cloud, features, tile, xyz
 
     return out, list(cmap.names), area("train"), area("test_area1")
+
+
+@pytest.fixture(scope="session")
+def als_scene(tmp_path_factory):
+    return make_als_scene(tmp_path_factory.mktemp("scene"))

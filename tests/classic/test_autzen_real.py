@@ -2,8 +2,10 @@
 
 Measured with this exact setup (RF, 30 trees, seed 0, 20,000 training points sampled per
 support, 2 threads): OA 90.70 / 91.67 / 90.49 / 89.91 % at R1 / R1.5 / R2 / R3 against a
-training-majority baseline of 56.05 / 50.10 / 48.81 / 48.23 %. The floors below leave about
-four points of OA for platform and library differences.
+training-majority baseline of 56.05 / 50.10 / 48.81 / 48.23 %. Over seeds
+(benchmarks/threshold_spread.py autzen_rf, 4 sample / forest seeds x 1 / 2 threads) the best
+support's OA is 0.9168 +- 0.0012 and its margin over the majority 0.4158 +- 0.0012: the floors
+below lie 30 and 54 sd from them.
 """
 
 from __future__ import annotations
@@ -20,9 +22,8 @@ OA_FLOOR = 0.88          # measured 0.9167 (R1.5)
 MARGIN_FLOOR = 0.35      # measured 0.4157 above the majority baseline
 
 
-@pytest.fixture(scope="module")
-def autzen(shared_data):
-    pytest.importorskip("pcss.features")
+def load_autzen(shared_data):
+    """Features at R1-R3, the train and test tiles (split at the registry's cut), class names."""
     from pcss.features import compute_features
 
     ds = load_dataset("autzen")
@@ -41,6 +42,11 @@ def autzen(shared_data):
                          "class": cls.astype(np.int32), "core": core.astype(np.uint8)})
 
     return features, tile(x_native < cut), tile(x_native >= cut), list(ds.class_map().names)
+
+
+@pytest.fixture(scope="module")
+def autzen(shared_data):
+    return load_autzen(shared_data)
 
 
 def test_random_forest_beats_the_majority_baseline_on_autzen(autzen):

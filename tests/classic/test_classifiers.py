@@ -10,15 +10,28 @@ from pcss.classic import (CLASSIFIERS, ORDER, build_classifier, canonical_name, 
 from pcss.errors import ConfigError
 
 
-@pytest.fixture(scope="module")
-def blobs():
+def make_blobs(seed: int = 0):
     """Three well separated Gaussian classes in 5 dimensions, features on different scales."""
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     centres = rng.normal(0, 4, (3, 5))
     y = np.repeat(np.arange(3), 200)
     X = (centres[y] + rng.normal(0, 1, (600, 5))) * [1, 10, 100, 0.1, 1]
     order = rng.permutation(600)
     return X[order].astype(np.float32), y[order]
+
+
+@pytest.fixture(scope="module")
+def blobs():
+    return make_blobs()
+
+
+def fit_on_blobs(name: str, X, y, seed: int = 3):
+    """Fit on the first 400 points, predict the other 200: (model, predictions, fit s, predict s)."""
+    params = {"mlp": {"hidden_layer_sizes": [16], "max_iter": 500}, "rf": {"n_estimators": 20}}
+    model = build_classifier(name, params.get(name), threads=1, seed=seed)
+    seconds = fit_model(model, X[:400], y[:400])
+    pred, test_seconds = predict(model, X[400:], batch_size=64)   # several batches
+    return model, pred, seconds, test_seconds
 
 
 def test_registry_has_the_thesis_eight_in_table_order():
@@ -29,13 +42,13 @@ def test_registry_has_the_thesis_eight_in_table_order():
 @pytest.mark.parametrize("name", ORDER)
 def test_each_classifier_fits_and_beats_chance(name, blobs):
     X, y = blobs
-    params = {"mlp": {"hidden_layer_sizes": [16], "max_iter": 500}, "rf": {"n_estimators": 20}}
-    model = build_classifier(name, params.get(name), threads=1, seed=3)
+    model, pred, seconds, test_seconds = fit_on_blobs(name, X, y)
     assert [s for s, _ in model.steps] == ["scale", "clf"]
-    seconds = fit_model(model, X[:400], y[:400])
-    pred, test_seconds = predict(model, X[400:], batch_size=64)   # several batches
     assert seconds > 0 and test_seconds >= 0
     assert pred.dtype == np.int64 and pred.shape == (200,)
+    # benchmarks/threshold_spread.py classifiers_blobs (4 blob seeds x 1 / 2 threads): 0.995-1.0
+    # for every classifier (RF 0.998 +- 0.003, DT 0.996 +- 0.002, SGD 0.999 +- 0.002, the rest
+    # always 1.0); chance is 1/3.
     assert (pred == y[400:]).mean() > 0.9
 
 

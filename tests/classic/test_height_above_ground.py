@@ -33,6 +33,8 @@ def test_workflow_and_predict_agree_and_a_raised_copy_gets_the_same_labels(scene
     assert "height_above_ground" in saved.feature_columns and "height" not in saved.feature_columns
     assert saved.metadata["ground"] == {"max_window": 20.0}
     doc = evaluate_cell(model, [test_f], [test_t], split="test_area1", ground=test_g)
+    # benchmarks/threshold_spread.py height_above_ground (6 scenes x 3 seeds x 1 / 2 threads):
+    # 0.994 +- 0.0015, 62 sd above 0.9; the majority class is 0.55-0.58 of the points.
     assert doc["overall_accuracy"] > 0.9
     # pcss predict fits the cloud's own ground with the model's settings: the same labels
     labels = predict_cloud(saved, cloud, fill="none", codes="index").class_index

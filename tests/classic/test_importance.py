@@ -16,6 +16,7 @@ def test_forest_importance_finds_the_informative_feature():
     fit_model(model, X[:600], y[:600])
     cols = ["planarity_r1", "verticality_r1", "height"]
     imp = forest_importance(model, cols, X[600:], y[600:], n_repeats=3, sample_size=150, seed=0)
+    # first for every data / forest seed and thread count (threshold_spread.py forest_importance)
     assert imp["ranked_impurity"][0] == "verticality_r1"
     assert imp["ranked_permutation"][0] == "verticality_r1"
     assert sum(imp["impurity"].values()) == pytest.approx(1.0)

@@ -75,6 +75,8 @@ def test_evaluate_cell_metrics_and_aligned_predictions(trained):
                           "variant": "r1", "variant_label": "R1", "dataset": "toy",
                           "split": "test", "train_split": "train"}
     assert doc["train_points"] == 300
+    # benchmarks/threshold_spread.py classic_jobs (4 data / forest seeds x 1 / 2 threads):
+    # 0.998 +- 0.002 against a majority class of about 0.36; planarity ranked first every time
     assert doc["overall_accuracy"] > 0.9
     # dropped counts: test and training, by reason; the train seconds come from the model
     core = 2 * sum(1 for i in range(400) if i % 5)

@@ -64,6 +64,8 @@ def test_the_model_keeps_its_mode_and_predict_applies_it_to_the_cloud_it_labels(
     assert norm["train_stats"]["height"]["mean"] == pytest.approx(float(train_points.stats.mean[9]))
     # the workflow's evaluation and pcss predict give the same labels on the same cloud
     doc = evaluate_cell(model, [test_f], [test_t], split="test_area1")
+    # benchmarks/threshold_spread.py normalise (6 scenes x 1 / 2 threads): z-score 0.966 +- 0.036,
+    # min-max 0.969 +- 0.035 (4.6 / 4.9 sd above 0.8); the majority class is 0.55-0.58.
     assert doc["config"]["normalisation"] == mode and doc["overall_accuracy"] > 0.8
     labels = predict_cloud(saved, test_cloud, fill="none", codes="index").class_index
     test = point_set([test_f], [test_t], "r1.5")
@@ -85,4 +87,6 @@ def test_train_fitted_scaling_does_not_absorb_a_shift(scene):
     moved = test_cloud.set_column(2, "z", pa.array(test_cloud.column("z").to_numpy() + 50.0))
     a = predict_cloud(saved, test_cloud, fill="none", codes="index").class_index
     b = predict_cloud(saved, moved, fill="none", codes="index").class_index
-    assert np.mean(a != b) > 0.05                    # absolute height moved the labels
+    # absolute height moved the labels (0.62 +- 0.03 of them, threshold_spread.py normalise;
+    # a model blind to z moves none)
+    assert np.mean(a != b) > 0.05

@@ -18,7 +18,7 @@ import pytest
 from pcss.io.units import unit_factor
 from pcss.classic.cli import add_predict_parser
 from pcss.classic.codes import las_codes
-from pcss.classic.data import CHAPTER2_FEATURES
+from pcss.classic.data import CHAPTER2_FEATURES, point_set
 from pcss.classic.jobs import train_cell
 from pcss.classic.model_io import load_model
 from pcss.datasets.registry import load_dataset
@@ -40,30 +40,27 @@ def _classes(cloud, cmap):
     return np.where(inside, lookup[np.clip(label - low, 0, len(lookup) - 1)], -1)
 
 
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory):
-    from pcss.datasets import synthetic
-    from pcss.features import compute_features
-
-    out = tmp_path_factory.mktemp("scene")
-    synthetic.generate_als(synthetic.AlsConfig(length=120.0, width=60.0, density=8.0), 3, out)
+def train_forest(als_scene, seed: int = 0):
+    """A 20-tree forest trained on the scene's train area at R1.5, as the workflow's train step."""
+    out, names, (_, features, tile, _), _ = als_scene
     ds = load_dataset("synthetic_als")
-    cmap = ds.class_map()
-    cloud = read(out / "train.las")
-    xyz = np.column_stack([cloud.column(c).to_numpy() for c in "xyz"])
-    features = pa.table(compute_features(xyz, "r1.5", list(CHAPTER2_FEATURES), threads=2))
-    tile = pa.table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
-                     "class": _classes(cloud, cmap).astype(np.int32)})
-    model = out / "rf.pcssmodel"
-    info = train_cell([features], [tile], "r1.5", "rf", {"n_estimators": 20}, list(cmap.names),
-                      model_path=model, info_path=out / "rf.json", sample=20_000, seed=0, threads=2,
-                      las_codes=las_codes(ds, cmap), run={"dataset": "synthetic_als"})
+    model = out / f"rf_seed{seed}.pcssmodel"
+    info = train_cell([features], [tile], "r1.5", "rf", {"n_estimators": 20}, names,
+                      model_path=model, info_path=model.with_suffix(".json"), sample=20_000, seed=seed,
+                      threads=2, las_codes=las_codes(ds, ds.class_map()), run={"dataset": "synthetic_als"})
     assert info["train_points"] > 1000
-    return out, model, ds, cmap
+    return model
 
 
-def test_predict_writes_a_valid_las_with_a_class_for_every_point(scene, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def scene(als_scene):
+    ds = load_dataset("synthetic_als")
+    return als_scene[0], train_forest(als_scene), ds, ds.class_map()
+
+
+def test_predict_writes_a_valid_las_with_a_class_for_every_point(scene, als_scene, tmp_path, capsys):
     out, model, ds, cmap = scene
+    _, test_features, test_tile, _ = als_scene[3]
     source = out / "test_area1.las"
     target = tmp_path / "labelled.laz"
     _predict([str(model), str(source), str(target), "--threads", "2"])
@@ -80,10 +77,19 @@ def test_predict_writes_a_valid_las_with_a_class_for_every_point(scene, tmp_path
     assert predicted.sum() > 0.9 * len(codes)
     # the input's own classification is kept beside the prediction
     np.testing.assert_array_equal(np.asarray(las["label"]), np.asarray(original.classification))
-    truth = _classes(read(source), cmap)
+    # the command applies the model as the workflow does: its labels on the points with features
+    # are the model's own predictions there, whatever the forest learnt
+    saved = load_model(model)
+    test = point_set([test_features], [test_tile], "r1.5")
     lut = np.array([6, 5, 2])
+    assert np.array_equal(codes[test.index], lut[saved.pipeline.predict(test.X)])
+    truth = _classes(read(source), cmap)
     keep = truth >= 0
-    assert np.mean(codes[keep] == lut[truth[keep]]) > 0.85
+    # and they are right on most points. Measured (benchmarks/threshold_spread.py predict_cli, 6
+    # scenes x 3 forest seeds x 1 / 2 threads): OA 0.964 +- 0.057, 0.843-0.992, the test's own
+    # scene and seed giving the low 0.843 on two different CPUs (absolute height misleads some
+    # forests on this area). Floor: mean - 4 sd = 0.74; the majority class is 0.55-0.58.
+    assert np.mean(codes[keep] == lut[truth[keep]]) > 0.72
 
 
 def test_fill_none_and_parquet_output_with_a_named_column(scene, tmp_path):

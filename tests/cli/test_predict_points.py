@@ -67,22 +67,26 @@ def write_split(root: Path, name: str, n: int, seed: int) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def model(tmp_path_factory) -> Path:
+def train_street_model(root: Path, seed: int = 3) -> Path:
+    """RandLA-Net trained by the points stage on two small streets (seeded by ``seed``)."""
     from pcss.points.jobs import train_randlanet
 
-    root = tmp_path_factory.mktemp("points_model")
-    dirs = [write_split(root, "a", 5000, 0), write_split(root, "b", 5000, 1)]
+    dirs = [write_split(root, "a", 5000, seed - 3), write_split(root, "b", 5000, seed - 2)]
     settings = {"subset": "T8", "subset_label": "T_8", "neighbourhood": "k100-d0.5",
                 "network_options": {"dims": [8, 16, 32, 64], "feature_dim": 8, "bn_momentum": 0.1},
                 "sampling": SAMPLING,
                 "training": {"epochs": 4, "steps_per_epoch": 6, "batch_size": 2, "optimizer": "adam",
-                             "lr": 0.01, "seed": 3, "threads": 1},
-                "class_weights": "inverse_frequency", "class_weight_eps": 0.02, "seed": 3}
+                             "lr": 0.01, "seed": seed, "threads": 1},
+                "class_weights": "inverse_frequency", "class_weight_eps": 0.02, "seed": seed}
     path = root / "randlanet.safetensors"
     info = train_randlanet(dirs, path, settings, checkpoints=root / "ck", dataset="street", progress=False)
     assert info["columns"] == COLUMNS and info["kind"] == "point network"
     return path
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory) -> Path:
+    return train_street_model(tmp_path_factory.mktemp("points_model"))
 
 
 @pytest.fixture(scope="module")
@@ -126,6 +130,8 @@ def test_a_las_is_labelled_with_class_indices_and_keeps_its_own_classification(m
     predicted = np.asarray(las.classification)
     assert predicted.max() < len(CLASSES)                                         # every point: a class index
     # the inputs are what the network was trained on (frame, colours, features): it labels the street
+    # benchmarks/threshold_spread.py predict_points (4 training seeds x 1 / 2 threads): 0.996 +-
+    # 0.001, 79 sd above 0.9; labelling every point ground would score 0.60
     assert (predicted[:-1] == kind[:-1]).mean() > 0.9
     np.testing.assert_array_equal(np.asarray(las["label"]), LAS_CODES[kind])      # its own, as extra bytes
     assert io.metadata(io.read(target))["class_names"] == CLASSES

@@ -107,19 +107,27 @@ def test_a_point_depends_only_on_its_own_sample():
     assert torch.equal(before[0], after[0]) and not torch.equal(before[1], after[1])
 
 
-def test_a_few_steps_fit_a_labelling_of_the_points():
-    torch.manual_seed(0)
+def fit_halves(seed: int = 0, steps: int = 25) -> list[float]:
+    """Adam steps fitting the left / right half of a batch of clouds: the losses."""
+    torch.manual_seed(seed)
     model = RandLANet(6, 2, dims=(8, 16, 32, 64, 128))
-    features, *rest = batch_inputs()
+    features, *rest = batch_inputs(seed=seed)
     target = (features[..., 0] > 2.5).long()                          # left / right half of the cloud
     opt = torch.optim.Adam(model.parameters(), lr=0.01)
     losses = []
-    for _ in range(25):
+    for _ in range(steps):
         opt.zero_grad()
         loss = torch.nn.functional.cross_entropy(model(features, *rest), target)
         loss.backward()
         opt.step()
         losses.append(loss.item())
+    return losses
+
+
+def test_a_few_steps_fit_a_labelling_of_the_points():
+    losses = fit_halves()
+    # benchmarks/threshold_spread.py randlanet_steps (4 seeds x 1 / 2 threads): 0.040 +- 0.018,
+    # 0.021-0.062 (26 sd below 0.5); an untrained network stays at 1
     assert losses[-1] < 0.5 * losses[0], losses
 
 

@@ -27,11 +27,9 @@ def _features(tiles_dir: Path, out_dir: Path) -> Path:
     return manifest
 
 
-@pytest.fixture(scope="session")
-def tiny_frames(tmp_path_factory):
+def make_tiny_frames(root: Path) -> dict:
     """Feature manifests of a 64-beam street: three training frames (sequence 00), two test
     frames (01), 512 azimuth steps (about 25,000 points a frame)."""
-    root = tmp_path_factory.mktemp("frames")
     cfg = FramesConfig(n_frames=3, azimuth_steps=512)
     generate_frames(cfg, 3, root / "raw", street=MlsConfig(length=40.0, n_segments=2))
     ds = replace(load_dataset("synthetic_frames"), location=str(root / "raw"))
@@ -40,3 +38,8 @@ def tiny_frames(tmp_path_factory):
         convert_split(ds, split, root / "tiles" / split)
         manifests[split] = _features(root / "tiles" / split, root / "features" / split)
     return {"root": root, "dataset": ds, "spec": SPEC, **manifests}
+
+
+@pytest.fixture(scope="session")
+def tiny_frames(tmp_path_factory):
+    return make_tiny_frames(tmp_path_factory.mktemp("frames"))

@@ -61,18 +61,16 @@ def _frame(shared_data, name):
     return make_frame(table, features, projection_for(entry, 512, pixel_grid=grid), SPEC, BANDS), len(cmap.names)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(FRAMES))
-def test_a_reduced_unet_fits_one_real_frame(shared_data, name, tmp_path, capsys):
-    frame, n = _frame(shared_data, name)
-    torch.manual_seed(0)
+def fit_frame(frame, n: int, workdir, seed: int = 0) -> dict:
+    """Fit a reduced U-Net to the one frame: seconds, pixel mIoU, point mIoU by pixel and after KNN."""
+    torch.manual_seed(seed)
     model = build_network("unet", len(BANDS) + 1, n, base_channels=16)
     counts = np.bincount(frame.labels[frame.labels >= 0], minlength=n)
     loss = WeightedCrossEntropy(torch.as_tensor(class_weights(counts, "inverse_log")))
-    config = TrainConfig(epochs=4, optimizer="adam", lr=0.01, batch_size=1, steps_per_epoch=40, seed=0,
+    config = TrainConfig(epochs=4, optimizer="adam", lr=0.01, batch_size=1, steps_per_epoch=40, seed=seed,
                          threads=1)
     start = time.perf_counter()
-    fit(model, OneFrame(frame, "frame", 40), None, loss=loss, config=config, workdir=tmp_path / "ck",
+    fit(model, OneFrame(frame, "frame", 40), None, loss=loss, config=config, workdir=workdir,
         n_classes=n, progress=False)
     seconds = time.perf_counter() - start
     logits = next(iter(predict_logits(model, OneFrame(frame, "frame", 1), batch_size=1, device="cpu")))[0]
@@ -82,13 +80,21 @@ def test_a_reduced_unet_fits_one_real_frame(shared_data, name, tmp_path, capsys)
     plain, knn = point_predictions(frame, image, n, {"k": 5, "window": 5, "sigma": 1.0, "cutoff": 1.0})
     truth = frame.point_class.astype(np.int64)
     ok = (truth >= 0) & (plain >= 0)
-    point_plain = scores(confusion_matrix(truth[ok], plain[ok], n))["mean_iou"]
-    point_knn = scores(confusion_matrix(truth[ok], knn[ok], n))["mean_iou"]
+    return {"seconds": seconds, "pixel_miou": pixel["mean_iou"],
+            "point_plain": scores(confusion_matrix(truth[ok], plain[ok], n))["mean_iou"],
+            "point_knn": scores(confusion_matrix(truth[ok], knn[ok], n))["mean_iou"]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(FRAMES))
+def test_a_reduced_unet_fits_one_real_frame(shared_data, name, tmp_path, capsys):
+    frame, n = _frame(shared_data, name)
+    got = fit_frame(frame, n, tmp_path / "ck")
     winners = float(np.mean(frame.pixel_map.is_winner()[frame.rows >= 0]))
     with capsys.disabled():
-        print(f"\n{name} at 64 x 512: trained {seconds:.0f} s; pixel mIoU {pixel['mean_iou']:.3f}; point mIoU "
-              f"{point_plain:.3f} by pixel, {point_knn:.3f} after KNN; {winners:.0%} of the projected points "
-              f"win their pixel")
-    assert seconds < 180
-    assert pixel["mean_iou"] >= 0.8
-    assert point_plain > 0.3 and point_knn > 0.3
+        print(f"\n{name} at 64 x 512: trained {got['seconds']:.0f} s; pixel mIoU {got['pixel_miou']:.3f}; point "
+              f"mIoU {got['point_plain']:.3f} by pixel, {got['point_knn']:.3f} after KNN; {winners:.0%} of the "
+              f"projected points win their pixel")
+    assert got["seconds"] < 180
+    assert got["pixel_miou"] >= 0.8
+    assert got["point_plain"] > 0.3 and got["point_knn"] > 0.3

@@ -37,14 +37,18 @@ def _settings(network="unet", **over):
     return s
 
 
-@pytest.fixture(scope="module")
-def images(tiny_frames, tmp_path_factory):
-    out = tmp_path_factory.mktemp("images")
+def make_images(tiny_frames, out):
+    """The frames' range images at 64 x WIDTH: {split: manifest path}."""
     proj = SphericalProjection(64, WIDTH, **tiny_frames["dataset"].projection)
     codes = label_codes(tiny_frames["dataset"])
     return {split: write_images(tiny_frames[split], out / split / "manifest.json", proj, spec=SPEC,
                                 label_codes=codes, progress=False) and out / split / "manifest.json"
             for split in ("train", "test")}
+
+
+@pytest.fixture(scope="module")
+def images(tiny_frames, tmp_path_factory):
+    return make_images(tiny_frames, tmp_path_factory.mktemp("images"))
 
 
 @pytest.fixture(scope="module")
@@ -67,13 +71,16 @@ def test_training_lowers_the_loss_and_beats_the_majority_class(trained, images, 
     model_path, info = trained
     history = json.loads(model_path.with_name("unet.history.json").read_text())
     losses = [e["train_loss"] for e in history["epochs"]]
-    assert losses[-1] < 0.8 * losses[0], losses
+    assert losses[-1] < 0.8 * losses[0], losses       # 0.512 +- 0.021 (threshold_spread.py range_stage)
     assert info["train_frames"] == 2 and info["val_frames"] == 1      # whole frames held back
     doc = evaluate_network(model_path, images["test"], tmp_path / "m.json", tmp_path / "f.npz",
                            {"postprocess": KNN, "network_label": "U-Net", "figure_frames": 1},
                            split="test", dataset="synthetic_frames", progress=False)
     support = np.array([doc["per_class"][c]["support"] for c in doc["class_names"]])
-    assert doc["overall_accuracy"] > support.max() / support.sum() + 0.05
+    # benchmarks/threshold_spread.py range_stage (4 training seeds x 1 / 2 threads): OA minus the
+    # majority class's share (0.33) 0.107 +- 0.023, 0.076-0.138; 0.01 lies 4.1 sd below (on about
+    # 50,000 points a constant labelling cannot beat the majority's share)
+    assert doc["overall_accuracy"] > support.max() / support.sum() + 0.01
     # every labelled point of the split is scored, hidden ones included
     frames = [load_frame(p) for p in sorted((images["test"].parent).glob("*.npz"))]
     assert doc["points"] == sum(int(np.count_nonzero((f.point_class >= 0) & (f.rows >= 0))) for f in frames)

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.stats import spearmanr
 
 from pcss.selection import (chi2_of_table, chi_squared, discretise, info_gain,
                             information_gain_of_table, mdl_codes, relieff)
@@ -118,19 +117,29 @@ def test_relieff_equals_brute_force(informative_table):
     assert np.allclose([ours[c] for c in table.column_names], reference, rtol=1e-9, atol=1e-12)
 
 
-def test_relieff_agrees_with_skrebate(informative_table):
+def test_relieff_agrees_with_skrebate(informative_table, column_names):
     skrebate = pytest.importorskip("skrebate", reason="skrebate is the test-only ReliefF reference")
     table, y = informative_table(400, n_classes=3, seed=7)
     X = np.column_stack([table.column(c).to_numpy() for c in table.column_names]).astype(np.float64)
     theirs = skrebate.ReliefF(n_neighbors=10, n_features_to_select=X.shape[1]).fit(X, y).feature_importances_
     ours = relieff(table, y, neighbours=10, samples=None).scores
-    rho = spearmanr([ours[c] for c in table.column_names], theirs).statistic
-    assert rho >= 0.9, (ours, theirs)
+    assert same_informative_ranking(ours, dict(zip(table.column_names, theirs)), column_names[0]), (ours, theirs)
 
 
-def test_relieff_sampled_close_to_full(informative_table):
+def test_relieff_sampled_close_to_full(informative_table, column_names):
     table, y = informative_table(4000, n_classes=3, seed=2)
     full = relieff(table, y, samples=None).scores
     sampled = relieff(table, y, samples=800, seed=1).scores
-    names = table.column_names
-    assert spearmanr([full[c] for c in names], [sampled[c] for c in names]).statistic >= 0.9
+    assert same_informative_ranking(full, sampled, column_names[0]), (full, sampled)
+
+
+def same_informative_ranking(a: dict, b: dict, informative) -> bool:
+    """Both rank the three informative features above the three noise features. Their order
+    within each group is left out: two informative features score alike, and the noise features
+    all about 0, so a Spearman rho over all six moved with the data and the sample
+    (benchmarks/threshold_spread.py relieff_agreement, 4 seeds x 1 / 2 threads: rho sampled / full
+    0.97 +- 0.05, down to 0.886; against skrebate 0.986 +- 0.027), while this property held for
+    every seed and thread count. Rankings blind to the class get it 1 time in 20."""
+    def top(scores):
+        return set(sorted(scores, key=scores.get, reverse=True)[:3])
+    return top(a) == top(b) == set(informative)

@@ -18,6 +18,9 @@ def test_informative_above_noise(method, informative_table, column_names):
     table, y = informative_table(6000)
     informative, noise = column_names
     scores = score(table, y, [method], SETTINGS)[method].scores
+    # benchmarks/threshold_spread.py selection_separation (4 data / sample seeds x 1 / 2 threads):
+    # the gap lowest informative - highest noise, IG 0.798 +- 0.005, Chi2 5586 +- 48, ReliefF
+    # 0.118 +- 0.003, RF 0.247 +- 0.015 (17-155 sd above 0); a class-blind scorer: about 0
     assert min(scores[f] for f in informative) > max(scores[f] for f in noise), scores
 
 

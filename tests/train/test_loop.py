@@ -46,6 +46,10 @@ def test_training_lowers_the_loss_and_beats_the_majority_class(bands, net, tmp_p
     train_part, val_part = holdout(data, 0.25, seed=0)
     history = train(net(), train_part, val_part, tmp_path, epochs=6)
 
+    # benchmarks/threshold_spread.py train_loop (4 data / weight seeds x 1 / 2 threads): loss ratio
+    # 0.336 +- 0.028 (13 sd below 0.7); accuracy minus the majority's (0.34-0.37) 0.548 +- 0.025
+    # (14 sd above 0.2); best validation mIoU 0.816 +- 0.058 (5.4 sd above 0.5); an untrained
+    # net: ratio 1, the majority's accuracy at best
     assert history.train_losses[-1] < 0.7 * history.train_losses[0]
     model = net()
     model.load_state_dict(weights_of(history.best_weights))

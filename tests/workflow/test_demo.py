@@ -112,13 +112,19 @@ def test_demo_regenerates_chapter2_tables_and_figures(demo_run):
     assert rows["R1.5"]["RF thesis"] == "96.68"
     assert set(rows) >= {"R1", "R1.5", "R2", "R3"}
     run = [float(rows[s]["RF run"]) for s in ("R1", "R1.5", "R2", "R3")]
-    assert max(run) > 80.0, run     # measured: 89-92 % (closing note of issue 4)
+    # measured: 89-92 % (closing note of issue 4); benchmarks/threshold_spread.py autzen_rf (the
+    # same split, RF of 30 trees): best support 91.68 +- 0.12 % over seeds and threads, the
+    # majority class 50 %
+    assert max(run) > 80.0, run
     with open(report / "settings_synthetic_als_test_area2.csv") as fh:
         oa = {(r["setting"], r["classifier"]): float(r["R1"]) for r in csv.DictReader(fh)}
     # test_area2's ground lies above all training ground: absolute z misleads the forest, the
-    # height above the fitted ground does not (measured: RF 80 % -> 99.8 % at R1)
+    # height above the fitted ground does not (measured here: RF 80 % -> 99.8 % at R1). Measured
+    # on the smaller scene of benchmarks/threshold_spread.py height_above_ground (6 scenes x 3
+    # seeds x 1 / 2 threads): RF on height above ground 99.4 +- 0.4 % (majority class 55-58 %),
+    # the floor 12 sd below. RF on absolute z scores 75-98 % by seed there, so "above ground beats
+    # default" held for every seed by 0.7-24 points but only 0.6 sd on average: not asserted.
     assert oa[("height above ground", "RF")] >= 95.0, oa
-    assert oa[("height above ground", "RF")] > oa[("default", "RF")], oa
 
 
 @pytest.mark.slow

@@ -50,7 +50,10 @@ def test_one_command_trains_the_classifiers_and_writes_the_report(own_run):
             doc = json.loads((results / "metrics" / "my_survey" / "test" / scale / f"{clf}.json").read_text())
             assert doc["run"]["dataset"] == "my_survey" and doc["class_names"] == ["building", "vegetation", "ground"]
             oa[scale, clf] = doc["overall_accuracy"]
-    assert oa["r2", "rf"] > 0.85, oa
+    # benchmarks/threshold_spread.py own_data_rf (the same scene sizes, 2 scenes x 3 seeds x 1 / 2
+    # threads, in process): 0.930 +- 0.065, 0.819-0.974, against a majority class of 0.54-0.55 of
+    # the test points (the east area's higher ground misleads some forests). 0.65: 4.3 sd below.
+    assert oa["r2", "rf"] > 0.65, oa
     report = results / "report" / "chapter2"
     for stem in ("oa_my_survey_test", "f1_my_survey_test", "points_my_survey_test"):
         assert (report / f"{stem}.md").read_text().strip()
