@@ -73,7 +73,7 @@ def predict_cli(seed: int, scene=None) -> dict:
     from pcss.classic.apply import predict_cloud
     from pcss.classic.model_io import load_model
 
-    conftest, cli = test_module("classic/conftest.py"), test_module("classic/test_predict_cli.py")
+    cli = test_module("classic/test_predict_cli.py")
     scene = als_scene(3 + seed // 3)
     saved = load_model(cli.train_forest(scene, seed=seed % 3))
     cloud, _, tile, _ = scene[3]
