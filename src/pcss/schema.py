@@ -7,9 +7,11 @@ inside the package (``pcss/data/``) and are found with ``importlib.resources``, 
 
 from __future__ import annotations
 
+import json
+import re
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import yaml
 
@@ -59,3 +61,36 @@ def validated(name: str, document: Any, where: str) -> dict:
     schema = load_schema(name)
     validate_against(schema, document, where)
     return fill_defaults(schema, document)
+
+
+# JSON that pcss wrote (metadata in a cloud, a model's sidecar or header) is still input: a file
+# can be edited or crafted. These bounds keep a hostile document from exhausting the stack
+# (json's recursive parser raises RecursionError near 1,000 levels) or the memory.
+JSON_MAX_DEPTH = 32
+JSON_MAX_BYTES = 16 * 2**20
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+
+
+def parse_json(raw: str | bytes, where: str, *, error: Callable[[str], Exception] = ConfigError,
+               max_depth: int = JSON_MAX_DEPTH, max_bytes: int = JSON_MAX_BYTES) -> Any:
+    """``raw`` parsed as JSON, or ``error(message)`` naming ``where`` when it is not JSON, is larger
+    than ``max_bytes`` or nests deeper than ``max_depth`` (checked before parsing)."""
+    data = raw.encode("utf-8", "surrogatepass") if isinstance(raw, str) else bytes(raw)
+    if len(data) > max_bytes:
+        raise error(f"{where}: {len(data):,} bytes of JSON, more than the {max_bytes:,} allowed")
+    depth = json_depth(data)
+    if depth > max_depth:
+        raise error(f"{where}: JSON nested {depth} levels deep, more than the {max_depth} allowed")
+    try:
+        return json.loads(data)
+    except (ValueError, RecursionError) as exc:
+        raise error(f"{where}: not valid JSON ({exc})") from None
+
+
+def json_depth(data: bytes) -> int:
+    """The deepest nesting of arrays and objects in a JSON text (its strings left out)."""
+    import numpy as np
+
+    skeleton = np.frombuffer(_JSON_STRING.sub(b'""', data), dtype=np.uint8)
+    step = np.isin(skeleton, (ord("["), ord("{"))).astype(np.int64) - np.isin(skeleton, (ord("]"), ord("}")))
+    return int(np.cumsum(step).max(initial=0))
