@@ -19,7 +19,6 @@ jobs exist only after the ``convert`` checkpoint is resolved, so a marker left f
 from __future__ import annotations
 
 import hashlib
-import json
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -30,6 +29,8 @@ import pyarrow.parquet as pq
 from pcss.errors import CloudFormatError
 from pcss.io import canonical
 from pcss.io.atomic import write_json
+from pcss.io.own_metadata import (boolean, checked_metadata, fields, integer, keyed, optional,
+                                  parse_object, string, strings)
 from pcss.io.tiles import tile_paths
 
 RECORD = "completeness"
@@ -37,6 +38,10 @@ RECORD_VERSION = 1
 # The tile columns the fingerprint covers: the coordinates and each point's index in the source.
 FINGERPRINT_COLUMNS = ("x", "y", "z", "point_index")
 REDO = "delete the feature table and rerun (the workflow recomputes it)"
+# The record's shape (a table's metadata is read as untrusted input: pcss.io.own_metadata).
+_RECORD_SHAPE = fields({"complete": boolean, "version": integer(1),
+                        "tile": fields({"file": optional(string()), "rows": integer(0), "fingerprint": string()}),
+                        "spec": string(), "features": strings(100_000), "columns": strings(100_000)})
 
 
 def tile_fingerprint(tile: pa.Table) -> str:
@@ -88,6 +93,9 @@ def check_record(features: str | Path | None, record: Mapping[str, Any] | None, 
         refuse("it has no completeness record (it was written by a pcss from before feature tables "
                "carried one, or not by the workflow's features job), so nothing shows it is whole "
                "and belongs to this tile")
+    problem = _RECORD_SHAPE(record)
+    if problem:
+        refuse(f"its completeness record is not one pcss writes ({keyed(RECORD, problem)})")
     if record.get("complete") is not True:
         refuse("its completeness record does not say complete: the job that wrote it did not finish")
     recorded = record.get("tile") or {}
@@ -112,9 +120,9 @@ def _footer(path: str | Path, what: str) -> pq.FileMetaData:
         raise CloudFormatError(path, f"not a readable {what} ({exc})") from exc
 
 
-def _meta(footer: pq.FileMetaData) -> dict[str, Any]:
+def _meta(footer: pq.FileMetaData, path: str | Path) -> dict[str, Any]:
     raw = (footer.metadata or {}).get(canonical.METADATA_KEY)
-    return json.loads(raw) if raw else {}
+    return checked_metadata(raw, path) if raw else {}
 
 
 def check_pair(features: str | Path, tile: str | Path, *, spec: str | None = None,
@@ -128,7 +136,7 @@ def check_pair(features: str | Path, tile: str | Path, *, spec: str | None = Non
         present = set(tile_footer.schema.names)
         fingerprint = tile_fingerprint(pq.read_table(
             tile, columns=[c for c in FINGERPRINT_COLUMNS if c in present]))
-    check_record(features, record_of(_meta(table)), tile, tile_rows=tile_footer.num_rows,
+    check_record(features, record_of(_meta(table, features)), tile, tile_rows=tile_footer.num_rows,
                  table_rows=table.num_rows, fingerprint=fingerprint, spec=spec)
 
 
@@ -162,10 +170,17 @@ def read_feature_manifest(path: str | Path) -> tuple[list[str], list[str]]:
     completeness record is checked against its tile from the files' footers (``check_pair``;
     the tile's points are checked by ``read_tile_points`` as it reads them)."""
     try:
-        pairs = json.loads(Path(path).read_text())["tiles"]
-        features, tiles = [p["features"] for p in pairs], [p["tile"] for p in pairs]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
         raise CloudFormatError(path, f"not a readable feature manifest ({exc})") from exc
+    doc = parse_object(raw, path, "feature manifest")   # bounded: a manifest is a file too
+    try:
+        pairs = doc["tiles"]
+        features, tiles = [p["features"] for p in pairs], [p["tile"] for p in pairs]
+    except (KeyError, TypeError) as exc:
+        raise CloudFormatError(path, f"not a readable feature manifest ({exc!r})") from exc
+    if not all(isinstance(p, str) for p in features + tiles):
+        raise CloudFormatError(path, "not a readable feature manifest (a path that is not a string)")
     for feature_path, tile in zip(features, tiles):
         check_pair(feature_path, tile)
     return features, tiles

@@ -20,7 +20,7 @@ import importlib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
-from pcss.errors import CloudFormatError
+from pcss.errors import CloudFormatError, ConfigError
 
 if TYPE_CHECKING:
     import numpy as np
@@ -167,17 +167,22 @@ def write(table: pa.Table, path: str | Path, format: str | None = None, **opts: 
 
 
 def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: str | None) -> pa.Table:
-    from pcss.io.canonical import arrow_array, metadata, numpy_values, validate, with_metadata
+    import math
 
-    meta = metadata(table)
+    from pcss.io.canonical import arrow_array, metadata, numpy_values, validate, with_metadata
+    from pcss.io.own_metadata import KNOWN_UNITS
+
+    meta = metadata(table, path)
     if meta.get("source") is None:
         meta["source"] = str(path)
-    if unit is not None:
-        meta["unit"] = unit
+    if unit is not None:   # recorded only as a unit that a later read of the file accepts
+        if unit.strip().lower() not in KNOWN_UNITS:
+            raise ConfigError(f"unit {unit!r} is not a known unit; known: {list(KNOWN_UNITS)}")
+        meta["unit"] = unit.strip().lower()
     if offset is not None:
         offset = [float(v) for v in offset]
-        if len(offset) != 3:
-            raise CloudFormatError(path, f"offset must have three values, got {offset}")
+        if len(offset) != 3 or not all(map(math.isfinite, offset)):
+            raise CloudFormatError(path, f"offset must be three finite numbers, got {offset}")
         for axis, value in zip("xyz", offset):
             if value:
                 i = table.column_names.index(axis)

@@ -12,7 +12,9 @@ file format a cloud came from. Columns (DESIGN.md, "Formats"):
 - any further numeric column (LAS extra bytes, PLY scalar fields) passes through unchanged.
 
 Metadata is one JSON object under the schema key ``pcss``: dataset, source, unit, offset, crs,
-class_names, ignore_class, points (the row count, checked on read).
+class_names, ignore_class, points (the row count, checked on read). A table read from a file
+carries what the file said, so ``metadata`` checks it as untrusted input
+(``pcss.io.own_metadata``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 import pyarrow as pa
 
 from pcss.errors import CloudFormatError
+from pcss.io.own_metadata import checked_metadata
 
 COORDINATES = ("x", "y", "z")
 
@@ -168,7 +171,7 @@ def validate(table: pa.Table, source: Any = None) -> pa.Table:
         if table.column(name).null_count:
             raise CloudFormatError(source, f"column {name!r} has null values")
     check_coordinates([numpy_values(table.column(c)) for c in COORDINATES], source)
-    meta = metadata(table)
+    meta = metadata(table, source)
     if "points" in meta and meta["points"] != table.num_rows:
         raise CloudFormatError(
             source, f"length mismatch: metadata says {meta['points']} points, table has {table.num_rows} rows")
@@ -191,10 +194,12 @@ def check_coordinates(xyz, source: Any = None) -> None:
             raise CloudFormatError(source, f"{bad} point(s) have NaN or infinite {c} coordinates")
 
 
-def metadata(table: pa.Table) -> dict[str, Any]:
-    """The table's pcss metadata (an empty dict when it has none)."""
+def metadata(table: pa.Table, source: Any = None) -> dict[str, Any]:
+    """The table's pcss metadata (an empty dict when it has none), checked: CloudFormatError
+    naming ``source`` (the file the table was read from) and the key when it is not pcss's
+    metadata (not a JSON object, too deep or large, a known key of the wrong type)."""
     raw = (table.schema.metadata or {}).get(METADATA_KEY)
-    return json.loads(raw) if raw else {}
+    return checked_metadata(raw, source) if raw else {}
 
 
 def with_metadata(table: pa.Table, meta: Mapping[str, Any]) -> pa.Table:

@@ -35,18 +35,23 @@ GRID_ORDERS = ("column_major", "row_major")
 
 
 def read_kitti(path: str | Path, label_path: str | Path | None = None, require_labels: bool = False,
-               grid: Mapping[str, Any] | None = None) -> pa.Table:
+               grid: Mapping[str, Any] | None = None, read_labels: bool = True) -> pa.Table:
     """Read a scan (and its labels, when found or given) into a canonical table.
 
     `grid` = {"rings": R, "columns": C, "order": "column_major" | "row_major"} adds ring and
     column ids; column_major (ring fastest) is the measured RELLIS-3D Ouster order and the default.
+    `read_labels=False` reads the points alone, whatever label file lies beside them (a caller
+    that needs no labels is not stopped by a missing or damaged one).
     """
     path = Path(path)
     points = _points(path)
     columns = {"x": points[:, 0].astype(np.float64), "y": points[:, 1].astype(np.float64),
                "z": points[:, 2].astype(np.float64), "intensity": points[:, 3]}
     meta: dict[str, Any] = {"source": str(path), "unit": "m"}
-    labels = Path(label_path) if label_path is not None else find_labels(path)
+    if not read_labels:
+        labels = None
+    else:
+        labels = Path(label_path) if label_path is not None else find_labels(path)
     if labels is not None:
         raw = _labels(labels, len(points), path)
         columns["label"] = (raw & 0xFFFF).astype(np.int32)

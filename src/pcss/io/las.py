@@ -9,7 +9,9 @@ a read table reproduces the integer coordinates exactly.
 Writing is deterministic (fixed creation date, no wall clock) and atomic. A small ``pcss`` VLR
 records which column became the classification and the table's metadata, so a table written
 and read back comes out identical (for example ``class`` predictions beside a ``label``
-extra-bytes column, which CloudCompare shows as a scalar field).
+extra-bytes column, which CloudCompare shows as a scalar field). Reading checks that record as
+untrusted input (``_stored``): another program's record under the same user id is ignored, a
+faulty one of pcss's is an error naming the file and the key.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import datetime as dt
 import base64
 import json
 import re
+import warnings
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -30,6 +33,7 @@ from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import (COLUMN_TYPES, DEFAULT_METADATA, check_coordinates, coordinates,
                                 make_table, metadata, numpy_values)
+from pcss.io.own_metadata import GEOTIFF_RECORDS, MAX_NAME, check_metadata, parse_object
 
 # Standard LAS dimensions that are canonical columns under the same name.
 _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red", "green", "blue", "nir")
@@ -37,7 +41,19 @@ _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red",
 _SCAN_ANGLE_STEP = 0.006
 _FIXED_DATE = dt.date(2000, 1, 1)
 _PCSS_VLR = ("pcss", 1)
-_GEOTIFF_RECORDS = (34735, 34736, 34737)
+# How pcss's own VLR is told from another program's record under the same (unregistered) user
+# id: pcss has always written the description "pcss columns". A record with pcss's user and
+# record ids but another description is another program's: it is ignored, with a warning, and
+# the file reads as a plain LAS. A record with all three claims to be pcss's: any fault in it
+# (not JSON, not an object, a key of the wrong type) is an error naming the file and the key.
+_PCSS_DESCRIPTION = "pcss columns"
+_PCSS_WHERE = "pcss VLR (user id 'pcss', record 1)"
+_PCSS_KEYS = ("classification", "metadata")
+# The columns the LAS classification may be read into and written from: the label columns, or
+# a column of no canonical meaning (a prediction named by the user). Never a canonical column of
+# another meaning (x, intensity, gps_time...): the classification would take that column's place.
+_CLASSIFICATION_COLUMNS = ("label", "class")
+_GEOTIFF_RECORDS = tuple(map(int, GEOTIFF_RECORDS))
 _MAX_VLR_BYTES = 65000
 # Point formats each version may hold (LAS specifications 1.2, 1.3, 1.4).
 _FORMATS_BY_VERSION = {"1.2": range(0, 4), "1.3": range(0, 6), "1.4": range(0, 11)}
@@ -52,7 +68,7 @@ def read_las(path: str | Path, **spec: Any) -> pa.Table:
     """Read a whole LAS/LAZ file into a canonical table."""
     path = Path(path)
     header, points = _read_all(path, spec)
-    return _table(path, header, points)
+    return _table(path, header, points, _stored(path, header))
 
 
 def xyz_las(path: str | Path, intensity: bool = False,
@@ -66,11 +82,11 @@ def xyz_las(path: str | Path, intensity: bool = False,
     """
     path = Path(path)
     header, points = _read_all(path, spec, mapped=True)
-    stored = _stored(header)
+    stored = _stored(path, header)
     name = stored.get("classification", "label")
     extras = _extra_columns(points, header.point_format)
-    if name not in (None, "", "label", "class") or any(e in COLUMN_TYPES or e == name for e in extras):
-        return coordinates(_table(path, header, points), intensity)
+    if name not in (None, *_CLASSIFICATION_COLUMNS) or any(e in COLUMN_TYPES or e == name for e in extras):
+        return coordinates(_table(path, header, points, stored), intensity)
     xyz = np.empty((len(points), 3))
     for i, axis in enumerate("xyz"):
         xyz[:, i] = _scaled(points, axis)
@@ -89,12 +105,13 @@ def iter_las(path: str | Path, chunk_points: int, **spec: Any) -> Iterator[pa.Ta
     _no_options(path, spec)
     with _open(path) as reader:
         _check_size(path, reader.header)
+        stored = _stored(path, reader.header)
         chunks = _guard(path, lambda: reader.chunk_iterator(chunk_points))
         while True:
             points = _guard(path, lambda: next(chunks, None))
             if points is None:
                 return
-            yield _table(path, reader.header, points)
+            yield _table(path, reader.header, points, stored)
 
 
 def _read_all(path: Path, spec: dict, mapped: bool = False) -> tuple[laspy.LasHeader, Any]:
@@ -158,8 +175,7 @@ def _check_size(path: Path, header: laspy.LasHeader) -> None:
                   "records: its header is wrong (rewrite it, e.g. with lasinfo -repair)")
 
 
-def _table(path: Path, header: laspy.LasHeader, points) -> pa.Table:
-    stored = _stored(header)
+def _table(path: Path, header: laspy.LasHeader, points, stored: dict[str, Any]) -> pa.Table:
     columns = _standard_columns(points, header.point_format)
     name = stored.get("classification", "label")
     if name:
@@ -201,15 +217,44 @@ def _extra_columns(points, fmt: laspy.PointFormat) -> dict[str, np.ndarray]:
     return columns
 
 
-def _stored(header: laspy.LasHeader) -> dict[str, Any]:
-    """What a pcss writer recorded in its VLR (empty for files from other software)."""
-    for vlr in header.vlrs:
-        if (vlr.user_id, vlr.record_id) == _PCSS_VLR:
-            try:
-                return json.loads(vlr.record_data_bytes())
-            except ValueError:
-                return {}
-    return {}
+def _stored(path: Path, header: laspy.LasHeader) -> dict[str, Any]:
+    """What a pcss writer recorded in its VLR, checked (empty for files from other software)."""
+    records = [vlr for vlr in header.vlrs if (vlr.user_id, vlr.record_id) == _PCSS_VLR]
+    ours = [vlr for vlr in records if vlr.description == _PCSS_DESCRIPTION]
+    for other in (vlr for vlr in records if vlr.description != _PCSS_DESCRIPTION):
+        warnings.warn(f"{path}: a VLR under pcss's user id 'pcss' (description {other.description!r}) "
+                      "is not pcss's metadata: ignored, the file is read as a plain LAS", stacklevel=4)
+    if len(ours) > 1:   # which one would hold? pcss writes one
+        raise CloudFormatError(path, f"{_PCSS_WHERE}: {len(ours)} records, pcss writes one")
+    return _checked_record(path, ours[0].record_data_bytes(), header.point_format) if ours else {}
+
+
+def _checked_record(path: Path, raw: bytes, fmt: laspy.PointFormat) -> dict[str, Any]:
+    """pcss's VLR: ``{"classification": column or null, "metadata": {...}}``, each key checked."""
+    record = parse_object(raw, path, _PCSS_WHERE)
+    unknown = sorted(set(record) - set(_PCSS_KEYS))
+    if unknown or "classification" not in record:
+        raise CloudFormatError(path, f"{_PCSS_WHERE}: must hold the keys {list(_PCSS_KEYS)} (classification "
+                                     f"required), holds {sorted(record)}")
+    problem = _classification_problem(record["classification"], fmt.extra_dimension_names)
+    if problem:
+        raise CloudFormatError(path, f"{_PCSS_WHERE}: classification {problem}")
+    check_metadata(record.get("metadata", {}), path, _PCSS_WHERE, key="metadata")
+    return record
+
+
+def _classification_problem(name: Any, extra_bytes: Any = ()) -> str | None:
+    """Why ``name`` cannot be the column of the LAS classification (None: it can)."""
+    if name is None:   # the classification is no column (the writer wrote zeros)
+        return None
+    if not isinstance(name, str) or not 0 < len(name) <= MAX_NAME:
+        return f"must be null or a column name of 1 to {MAX_NAME} characters, got {name!r:.60}"
+    if name in COLUMN_TYPES and name not in _CLASSIFICATION_COLUMNS:
+        return (f"names {name!r}, a canonical column of another meaning: the classification would "
+                f"take its place (allowed: {list(_CLASSIFICATION_COLUMNS)} or a non-canonical name)")
+    if name in extra_bytes:
+        return f"names {name!r}, which is also an extra-bytes dimension of the file"
+    return None
 
 
 def _metadata(path: Path, header: laspy.LasHeader, stored: dict[str, Any]) -> dict[str, Any]:
@@ -303,8 +348,11 @@ def write_las(table: pa.Table, path: str | Path, classification: str | None = "c
     source = None if classification is None else (
         classification if classification in table.column_names else (
             "label" if "label" in table.column_names else None))
+    problem = _classification_problem(source)
+    if problem:   # a file that its own reader would refuse
+        raise CloudFormatError(path, f"the LAS classification column {problem}")
     version, fmt = _choose_format(path, table, meta.get("las") or {}, point_format, version)
-    header = _header(table, meta, fmt, version, source)
+    header = _header(path, table, meta, fmt, version, source)
     used = _standard_columns_used(table, header.point_format, source)
     extras = [name for name in table.column_names if name not in used]
     if extras:
@@ -352,11 +400,11 @@ def _choose_format(path: Path, table: pa.Table, las_meta: dict, point_format: in
     return version, int(point_format)
 
 
-def _header(table: pa.Table, meta: dict, fmt: int, version: str,
+def _header(path: Path, table: pa.Table, meta: dict, fmt: int, version: str,
             source: str | None) -> laspy.LasHeader:
     header = laspy.LasHeader(point_format=fmt, version=version)
     las_meta = meta.get("las") or {}
-    header.scales, header.offsets = _scales_offsets(table, las_meta)
+    header.scales, header.offsets = _scales_offsets(path, table, las_meta)
     date = las_meta.get("creation_date")
     header.creation_date = dt.date.fromisoformat(date) if date else _FIXED_DATE
     header.generating_software = "pcss"  # not laspy's version string: same bytes across upgrades
@@ -379,28 +427,43 @@ def _pcss_vlr(meta: dict, source: str | None) -> laspy.VLR:
     payload = json.dumps({"classification": source, "metadata": kept}, sort_keys=True).encode()
     if len(payload) > _MAX_VLR_BYTES:  # a VLR holds at most 65535 bytes: keep the column name only
         payload = json.dumps({"classification": source}).encode()
-    return laspy.VLR(user_id=_PCSS_VLR[0], record_id=_PCSS_VLR[1], description="pcss columns",
+    return laspy.VLR(user_id=_PCSS_VLR[0], record_id=_PCSS_VLR[1], description=_PCSS_DESCRIPTION,
                      record_data=payload)
 
 
-def _scales_offsets(table: pa.Table, las_meta: dict) -> tuple[np.ndarray, np.ndarray]:
+# The coarsest step written: LAS stores a coordinate as a 32-bit integer times the scale, so an
+# extent wider than 2^32 steps of 1 unit (4.3 million km in metres) holds no usable cloud.
+_COARSEST_SCALE = 1.0
+
+
+def _scales_offsets(path: Path, table: pa.Table, las_meta: dict) -> tuple[np.ndarray, np.ndarray]:
     xyz = [numpy_values(table.column(a)) for a in "xyz"]
     if las_meta.get("scales") and las_meta.get("offsets"):
         scales, offsets = np.asarray(las_meta["scales"], float), np.asarray(las_meta["offsets"], float)
         if all(_fits_int32(v, s, o) for v, s, o in zip(xyz, scales, offsets)):
             return scales, offsets
-    offsets = np.array([np.round((v.min() + v.max()) / 2) if v.size else 0.0 for v in xyz])
+    # halves first: min + max of coordinates near the float64 limit would overflow to inf
+    offsets = np.array([np.round(v.min() / 2 + v.max() / 2) if v.size else 0.0 for v in xyz])
     scales = np.full(3, 0.001)
     for i, (values, offset) in enumerate(zip(xyz, offsets)):
         while not _fits_int32(values, scales[i], offset):  # very wide extents: coarser steps
+            if scales[i] >= _COARSEST_SCALE:
+                raise CloudFormatError(path, f"{'xyz'[i]} spans {_span(values):.6g} units: LAS's 32-bit "
+                                             f"coordinates cannot hold it in steps of {_COARSEST_SCALE} unit or finer")
             scales[i] *= 10
     return scales, offsets
+
+
+def _span(values: np.ndarray) -> float:
+    with np.errstate(over="ignore"):
+        return float(values.max()) - float(values.min())
 
 
 def _fits_int32(values: np.ndarray, scale: float, offset: float) -> bool:
     if not values.size:
         return True
-    ints = np.round((values - offset) / scale)
+    with np.errstate(over="ignore", invalid="ignore"):   # an overflow is a value that does not fit
+        ints = np.round((values - offset) / scale)
     return ints.min() >= np.iinfo(np.int32).min and ints.max() <= np.iinfo(np.int32).max
 
 

@@ -13,16 +13,19 @@ import pyarrow.parquet as pq
 from pcss.errors import CloudFormatError
 from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
-from pcss.io.canonical import arrow_array, schema_with_metadata, validate
+from pcss.io.canonical import arrow_array, metadata, schema_with_metadata, validate
 
 
 def read_parquet(path: str | Path, columns: list[str] | None = None) -> pa.Table:
-    """Read a canonical tile, checked: missing column, wrong dtype, length mismatch → error."""
+    """Read a canonical tile, checked: missing column, wrong dtype, length mismatch, metadata
+    that is not pcss's (``pcss.io.canonical.metadata``) → error. With ``columns``, only the
+    metadata is checked."""
     try:
         table = pq.read_table(path, columns=columns)
     except (pa.ArrowInvalid, OSError) as exc:
         raise CloudFormatError(path, f"not a readable Parquet file ({exc})") from exc
     if columns is not None:
+        metadata(table, path)
         return table
     return validate(table, path)
 

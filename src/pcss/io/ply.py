@@ -7,6 +7,9 @@ the label stored as a float) and the Paris-CARLA-3D fields (``semantic`` -> labe
 Files written here carry two header comments: ``pcss-columns`` (each column's dtype, so reading
 restores dtypes the compact PLY types cannot express, e.g. int64) and ``pcss-metadata`` (the
 table's metadata). Such a file is read with the identity field map, so a round trip is exact.
+Both are checked when read (a file can be edited): ``pcss-columns`` must list every vertex
+property once, each with a numeric dtype that holds its values exactly; ``pcss-metadata`` must
+be a table's metadata (``pcss.io.own_metadata``). A fault is an error naming the file and comment.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from pcss.errors import CloudFormatError
 from pcss.io import write_errors
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import COLUMN_TYPES, make_table, metadata
+from pcss.io.own_metadata import checked_metadata
 
 # canonical column -> PLY property names that mean it, first match wins.
 DEFAULT_FIELDS: dict[str, tuple[str, ...]] = {
@@ -40,6 +44,10 @@ _METADATA_COMMENT = "pcss-metadata "
 # Compact PLY integer types, tried smallest first.
 _INT_TYPES = ("u1", "i1", "u2", "i2", "u4", "i4")
 _EXACT_DOUBLE = 2 ** 53
+# The dtypes ``pcss-columns`` may give a property: numpy's names of the numeric types (numpy
+# before 2.0 names its boolean ``bool_``).
+_STORED_DTYPES = frozenset({"bool", "bool_", *(f"{k}{b}" for k in ("int", "uint") for b in (8, 16, 32, 64)),
+                            "float16", "float32", "float64"})
 _PARSE_ERRORS = (plyfile.PlyParseError, ValueError, OSError, EOFError, IndexError, KeyError, TypeError)
 
 
@@ -55,7 +63,7 @@ def read_ply(path: str | Path, fields: Mapping[str, str | None] | None = None, *
     vertex, comments = _vertex(path)
     names = [p.name for p in vertex.properties if isinstance(p, plyfile.PlyProperty)
              and not isinstance(p, plyfile.PlyListProperty)]
-    dtypes, stored_meta = _own_comments(path, comments)
+    dtypes, stored_meta = _own_comments(path, comments, names)
     mapping = _field_map(path, names, fields, own=dtypes is not None)
     columns = _columns(path, vertex, names, mapping, dtypes or {})
     meta = {**stored_meta, "source": str(path)}
@@ -75,19 +83,59 @@ def _vertex(path: Path) -> tuple[plyfile.PlyElement, list[str]]:
     return data["vertex"], list(data.comments)
 
 
-def _own_comments(path: Path, comments: list[str]) -> tuple[dict[str, str] | None, dict[str, Any]]:
-    """The dtypes and metadata a pcss writer left in the header (None, {} for other files)."""
-    dtypes, meta = None, {}
-    try:
-        for line in comments:
-            if line.startswith(_COLUMNS_COMMENT):
-                dtypes = dict(item.split(":", 1) for item in line[len(_COLUMNS_COMMENT):].split())
-            elif line.startswith(_METADATA_COMMENT):
-                meta = json.loads(line[len(_METADATA_COMMENT):])
-    except ValueError as exc:
-        raise CloudFormatError(path, f"unreadable pcss header comment ({exc})") from exc
-    meta = {k: v for k, v in meta.items() if k not in ("source", "points")}
-    return dtypes, meta
+def _own_comments(path: Path, comments: list[str],
+                  names: list[str]) -> tuple[dict[str, str] | None, dict[str, Any]]:
+    """The dtypes and metadata a pcss writer left in the header (None, {} for other files),
+    checked: a comment that starts with pcss's marker is pcss's, and any fault in it is an error."""
+    columns = _one_comment(path, comments, _COLUMNS_COMMENT)
+    text = _one_comment(path, comments, _METADATA_COMMENT)
+    dtypes = None if columns is None else _stored_dtypes(path, columns, names)
+    meta = {} if text is None else checked_metadata(text, path, _where(_METADATA_COMMENT))
+    return dtypes, {k: v for k, v in meta.items() if k not in ("source", "points")}
+
+
+def _where(marker: str) -> str:
+    return f"header comment {marker.strip()!r}"
+
+
+def _one_comment(path: Path, comments: list[str], marker: str) -> str | None:
+    """The text after ``marker`` of the one comment whose first word it is (None: no such
+    comment). The first word decides: plyfile strips the space after it when the text is empty."""
+    word = marker.strip()
+    texts = [line[len(word):].lstrip() for line in comments if line.split(maxsplit=1)[:1] == [word]]
+    if len(texts) > 1:   # which one would hold? pcss writes each once
+        raise CloudFormatError(path, f"{_where(marker)}: appears {len(texts)} times, pcss writes it once")
+    return texts[0] if texts else None
+
+
+def _stored_dtypes(path: Path, text: str, names: list[str]) -> dict[str, str]:
+    """``pcss-columns``: ``NAME:DTYPE`` for each vertex property, every property exactly once
+    and nothing else (as the writer lists them), each a numeric dtype."""
+    dtypes: dict[str, str] = {}
+    for item in text.split():
+        name, _, dtype = item.rpartition(":")   # a name may hold ':', a dtype does not
+        problem = _dtype_entry_problem(item, name, dtype, names, dtypes)
+        if problem:
+            raise CloudFormatError(path, f"{_where(_COLUMNS_COMMENT)}: {problem}")
+        dtypes[name] = dtype
+    missing = [n for n in names if n not in dtypes]
+    if missing:
+        raise CloudFormatError(path, f"{_where(_COLUMNS_COMMENT)}: does not list the vertex "
+                                     f"propert{'y' if len(missing) == 1 else 'ies'} {missing}")
+    return dtypes
+
+
+def _dtype_entry_problem(item: str, name: str, dtype: str, names: list[str],
+                         seen: dict[str, str]) -> str | None:
+    if not name:
+        return f"{item!r} is not NAME:DTYPE"
+    if name in seen:
+        return f"lists {name!r} twice"
+    if name not in names:
+        return f"lists {name!r}, which is not a vertex property of the file (properties: {names})"
+    if dtype not in _STORED_DTYPES:
+        return f"gives {name!r} the dtype {dtype!r}, not one of {sorted(_STORED_DTYPES)}"
+    return None
 
 
 def _field_map(path: Path, names: list[str], fields: Mapping[str, str | None] | None,
@@ -125,8 +173,20 @@ def _columns(path: Path, vertex: plyfile.PlyElement, names: list[str], mapping: 
         values = np.asarray(vertex[prop])
         values = values.astype(values.dtype.newbyteorder("="))
         _check_integral(path, prop, name, values)
-        columns[name] = values.astype(dtypes[name]) if name in dtypes else values
+        columns[name] = _restored(path, prop, values, dtypes[name]) if name in dtypes else values
     return columns
+
+
+def _restored(path: Path, prop: str, values: np.ndarray, dtype: str) -> np.ndarray:
+    """``values`` as the dtype ``pcss-columns`` gives: only one that holds every value exactly
+    (it restores a dtype PLY lacks, such as int64 stored as float64; it never changes values)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        restored = values.astype(dtype)
+        exact = np.array_equal(restored.astype(values.dtype), values, equal_nan=values.dtype.kind == "f")
+    if not exact:
+        raise CloudFormatError(path, f"{_where(_COLUMNS_COMMENT)}: gives {prop!r} the dtype {dtype}, "
+                                     f"which does not hold its values ({values.dtype})")
+    return restored
 
 
 def _check_integral(path: Path, prop: str, name: str, values: np.ndarray) -> None:

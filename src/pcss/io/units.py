@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from pcss.errors import ConfigError
 
 # The international foot (0.3048 m; Autzen's EPSG:2994) and the US survey foot differ by 2 ppm.
@@ -12,8 +14,8 @@ UNITS_TO_METRES = {"m": 1.0, "metre": 1.0, "meter": 1.0, "foot": 0.3048, "ft": 0
 def unit_factor(unit: str | None = None, to_metres: float | None = None) -> float:
     """Metres per coordinate unit from an explicit factor or a unit name (default: metres)."""
     if to_metres is not None:
-        if not to_metres > 0:
-            raise ConfigError(f"--to-metres must be positive, got {to_metres}")
+        if not 0 < to_metres < math.inf:
+            raise ConfigError(f"--to-metres must be a positive finite number, got {to_metres}")
         return float(to_metres)
     if unit is None:
         return 1.0

@@ -18,9 +18,11 @@ import pyarrow.parquet as pq
 from pcss.errors import CloudFormatError
 from pcss.io import canonical
 from pcss.io.atomic import atomic_path, json_safe
+from pcss.io.own_metadata import MAX_CLASSES, METADATA_WHERE, fields, optional, parse_object, strings
 from pcss.io.tiles import core_mask
 
 FORMAT = "pcss-core-predictions"
+_CLASS_NAMES = fields({"class_names": optional(strings(MAX_CLASSES))})
 
 
 def write_predictions(path, predicted: np.ndarray, metadata: Mapping[str, Any]) -> Path:
@@ -40,9 +42,12 @@ def read_predictions(path) -> tuple[np.ndarray, dict[str, Any]]:
         table = pq.read_table(path)
     except (pa.ArrowInvalid, OSError) as exc:
         raise CloudFormatError(path, f"not a readable predictions file ({exc})") from exc
-    meta = json.loads((table.schema.metadata or {}).get(b"pcss", b"{}"))
-    if meta.get("format") != FORMAT:
+    meta = parse_object((table.schema.metadata or {}).get(b"pcss", b"{}"), path, METADATA_WHERE)
+    if meta.get("format") != FORMAT or "predicted" not in table.column_names:
         raise CloudFormatError(path, "not a pcss predictions file")
+    problem = _CLASS_NAMES(meta)
+    if problem:
+        raise CloudFormatError(path, f"{METADATA_WHERE}: {problem}")
     return table.column("predicted").to_numpy(), meta
 
 
@@ -54,7 +59,7 @@ def core_points(tiles: Sequence) -> tuple[np.ndarray, np.ndarray]:
         names = set(pq.read_schema(path).names)
         tab = pq.read_table(path, columns=[c for c in ("x", "y", "class", "core") if c in names])
         core = core_mask(tab)
-        offset = canonical.metadata(tab).get("offset") or [0.0, 0.0, 0.0]
+        offset = canonical.metadata(tab, path).get("offset") or [0.0, 0.0, 0.0]
         xys.append(np.column_stack([tab.column("x").to_numpy()[core] + float(offset[0]),
                                     tab.column("y").to_numpy()[core] + float(offset[1])]))
         classes.append(tab.column("class").to_numpy()[core].astype(np.int64))
