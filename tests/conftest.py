@@ -40,3 +40,110 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+class SidecarEdits:
+    """Copies of a torch model (``MODEL.safetensors`` + ``MODEL.json``) with an edited sidecar,
+    and seeded random edits of it, for the tests that a bad sidecar is refused naming the file
+    and the key (tests/points, tests/range: test_untrusted_sidecars.py)."""
+
+    NESTED = "@@NESTED@@"
+    BAD_VALUES = ["x", True, None, [], {}, 0, -1, 10**12, 1e300, -1e300, 2.5, [[["deep"]]]]
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+
+    def copy(self, model: Path, text: str) -> Path:
+        """The model's weights beside a sidecar of the given text."""
+        import shutil
+
+        path = self.folder / "edited.safetensors"
+        shutil.copy(model, path)
+        path.with_suffix(".json").write_text(text)
+        return path
+
+    def edited(self, model: Path, change) -> Path:
+        """The model with ``change(sidecar)`` applied to its sidecar (in place, a dict)."""
+        import json
+
+        side = json.loads(model.with_suffix(".json").read_text())
+        change(side)
+        return self.copy(model, json.dumps(side))
+
+    def refused(self, load, path: Path, *words: str) -> str:
+        """``load(path)``'s ModelFileError message, which names the file and each of ``words``."""
+        from pcss.train import ModelFileError
+
+        with pytest.raises(ModelFileError) as caught:
+            load(path)
+        message = str(caught.value)
+        assert str(path.with_suffix("")) in message, message
+        for word in words:
+            assert word in message, message
+        return message
+
+    def mutated(self, side: dict, rng) -> tuple[str, str]:
+        """One random edit of ``side`` (wrong type, huge / zero / negative number, unknown,
+        missing or deeply nested key): (the JSON text, the key a refusal must name). An optional
+        architecture key left out names the architecture: the weights do not fit it."""
+        import json
+
+        objects = [(p, v) for p, v in _places(side) if isinstance(v, dict)]
+        how = rng.choice(["value", "value", "unknown", "missing", "nested"])
+        if how == "unknown":
+            rng.choice(objects)[1]["zz_unknown"] = rng.choice(self.BAD_VALUES[:6])
+            return json.dumps(side), "zz_unknown"
+        if how == "missing":
+            path, obj = rng.choice([(p, o) for p, o in objects if o])
+            key = rng.choice(sorted(obj))
+            del obj[key]
+            return json.dumps(side), "architecture" if path[:1] == ("architecture",) else str(key)
+        path, _ = rng.choice([(p, v) for p, v in _places(side) if p])
+        parent = side
+        for key in path[:-1]:
+            parent = parent[key]
+        parent[path[-1]] = self.NESTED if how == "nested" else rng.choice(self.BAD_VALUES)
+        depth = rng.choice([5, 40, 3000])
+        return (json.dumps(side).replace(f'"{self.NESTED}"', "[" * depth + "]" * depth),
+                str(next(k for k in reversed(path) if isinstance(k, str))))
+
+    def fuzz(self, load, model: Path, *, seed: int, trials: int, usable) -> int:
+        """``trials`` random edits of the model's sidecar: each loads (and ``usable(network,
+        sidecar)`` holds) or is a ModelFileError naming the file and the key, within 10 s;
+        returns how many were refused."""
+        import json
+        import random
+        import time
+
+        from pcss.train import ModelFileError
+
+        rng = random.Random(seed)
+        good = model.with_suffix(".json").read_text()
+        refused = 0
+        for trial in range(trials):
+            text, key = self.mutated(json.loads(good), rng)
+            path = self.copy(model, text)
+            start = time.perf_counter()
+            try:
+                network, sidecar = load(path)
+            except ModelFileError as exc:
+                refused += 1
+                named = key in str(exc) or (key == "architecture" and "do not fit the architecture" in str(exc))
+                assert named and str(path.with_suffix("")) in str(exc), (trial, key, str(exc)[:500])
+            else:
+                assert usable(network, sidecar), (trial, key)
+            assert time.perf_counter() - start < 10, (trial, key)
+        return refused
+
+
+def _places(node, path=()):
+    """Every (path, value) of a JSON document, containers included."""
+    yield path, node
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, value in items:
+        yield from _places(value, (*path, key))
+
+
+@pytest.fixture()
+def sidecar_edits(tmp_path) -> SidecarEdits:
+    return SidecarEdits(tmp_path)

@@ -34,15 +34,36 @@ def load_schema(name: str) -> dict:
         return yaml.safe_load(fh)
 
 
-def validate_against(schema: dict, document: Any, where: str) -> None:
-    """Validate with jsonschema; raise ConfigError naming the file and each offending key path."""
+def validate_against(schema: dict, document: Any, where: str, *, strict: bool = False) -> None:
+    """Validate with jsonschema; raise ConfigError naming the file and each offending key path.
+
+    ``strict``: an ``integer`` must be written as one (2048, not 2048.0) and a ``number`` be
+    finite (no NaN or Infinity, which pass every bound), as pcss writes the JSON it reads back
+    (model sidecars); a config's YAML may say 2048.0."""
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema)
+    validator = (_strict_validator() if strict else jsonschema.Draft202012Validator)(schema)
     errors = sorted(validator.iter_errors(document), key=lambda e: list(e.absolute_path))
     if errors:
-        lines = [f"  at {'/'.join(map(str, e.absolute_path)) or '<top>'}: {e.message}" for e in errors[:10]]
+        lines = [f"  at {'/'.join(map(str, e.absolute_path)) or '<top>'}: {_clipped(e.message)}" for e in errors[:10]]
         raise ConfigError(f"{where} is invalid:\n" + "\n".join(lines))
+
+
+def _strict_validator():
+    import math
+
+    import jsonschema
+
+    base = jsonschema.Draft202012Validator
+    types = base.TYPE_CHECKER.redefine_many({
+        "integer": lambda _, v: isinstance(v, int) and not isinstance(v, bool),
+        "number": lambda _, v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)})
+    return jsonschema.validators.extend(base, type_checker=types)
+
+
+def _clipped(message: str, limit: int = 300) -> str:
+    """A message quoting a crafted value (a megabyte string) stays a line."""
+    return message if len(message) <= limit else message[:limit] + "..."
 
 
 def fill_defaults(schema: dict, document: dict) -> dict:
@@ -80,11 +101,37 @@ def parse_json(raw: str | bytes, where: str, *, error: Callable[[str], Exception
         raise error(f"{where}: {len(data):,} bytes of JSON, more than the {max_bytes:,} allowed")
     depth = json_depth(data)
     if depth > max_depth:
-        raise error(f"{where}: JSON nested {depth} levels deep, more than the {max_depth} allowed")
+        raise error(f"{where}: JSON nested {depth} levels deep (at {nesting_path(data, max_depth)}), "
+                    f"more than the {max_depth} allowed")
     try:
         return json.loads(data)
     except (ValueError, RecursionError) as exc:
         raise error(f"{where}: not valid JSON ({exc})") from None
+
+
+_JSON_TOKEN = re.compile(rb'"(?:[^"\\]|\\.)*"|[\[\]{},]', re.DOTALL)
+
+
+def nesting_path(data: bytes, depth: int) -> str:
+    """The key path (``sampling/ratios/0``) of the first array or object nested deeper than
+    ``depth`` in a JSON text, found without parsing it (the text may be too deep to parse)."""
+    stack: list[list] = []                  # per open container: [is an object, key or index]
+    for token in _JSON_TOKEN.finditer(data):
+        t = token.group()
+        if t in (b"{", b"["):
+            if len(stack) == depth:
+                break
+            stack.append([t == b"{", None if t == b"{" else 0])
+        elif t in (b"}", b"]"):
+            if stack:
+                stack.pop()
+        elif t == b",":
+            if stack:
+                stack[-1][1] = None if stack[-1][0] else stack[-1][1] + 1
+        elif stack and stack[-1][0] and stack[-1][1] is None:      # a string where a key goes
+            stack[-1][1] = t[1:-1][:40].decode("utf-8", "replace")
+    labels = [str(label) for _, label in stack]
+    return "/".join(labels[:8] + ["..."] * (len(labels) > 8)) or "<top>"
 
 
 def json_depth(data: bytes) -> int:

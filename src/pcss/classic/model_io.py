@@ -25,8 +25,12 @@ and sets attributes). Given ``os.system`` or ``builtins.exec`` that runs any cod
 is therefore read only through ``_TrustedUnpickler``, whose ``find_class`` admits the exact
 (module, name) pairs of ``TRUSTED`` and refuses every other one (no dotted names, no aliases)
 with a ValueError naming the file and the refused name, before anything named is called.
-The header is plain JSON; format 1 files (joblib pickles, not zip archives) and any other file
-that is not a zip archive are refused from their first bytes, never unpickled.
+The header is plain JSON, read as input: bounded in size and nesting before it is parsed
+(``pcss.schema.parse_json``), then checked against ``classic_model.schema.yaml`` and for what a
+schema cannot say (``_check_header``: neighbourhoods that read and stay bounded, and give every
+feature column; one LAS code per class), before the pipeline is read. Format 1 files (joblib
+pickles, not zip archives) and any other file that is not a zip archive are refused from their
+first bytes, never unpickled.
 
 Why the allowlist is safe. The objects a crafted pickle can build are plain data (numbers,
 strings, bytes, lists, tuples, dicts, sets) and what the callables of ``TRUSTED`` return; the
@@ -76,8 +80,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from pcss.errors import ConfigError
 from pcss.features.columns import radius_spec, split_column
+from pcss.features.neighbourhoods import Neighbourhood
 from pcss.io.atomic import atomic_path, json_safe
+from pcss.schema import load_schema, parse_json, validate_against
 
 FORMAT = "pcss-classic-model"
 FORMAT_VERSION = 2
@@ -86,7 +93,10 @@ HEADER = "header.json"
 PIPELINE = "pipeline.pickle"
 PICKLE_PROTOCOL = 5
 _ZIP_MAGIC = b"PK\x03\x04"
-_HEADER_LIMIT = 64 << 20      # bytes of header JSON read at most
+_HEADER_LIMIT = 16 << 20      # bytes of header JSON read at most
+# The neighbourhoods are computed on every cloud the model labels: these bound their cost.
+MAX_NEIGHBOURS = 10_000
+MAX_DISTANCE = 20.0           # metres
 
 # (module -> names) that a model file's pickle may name; see the module docstring.
 TRUSTED: dict[str, frozenset[str]] = {m: frozenset(n.split()) for m, n in {
@@ -250,23 +260,47 @@ def _read_header(zf: zipfile.ZipFile, path) -> dict[str, Any]:
     info = zf.getinfo(HEADER)                   # KeyError: not one of ours
     if info.file_size > _HEADER_LIMIT:
         raise _ModelFileError(f"{path}: not a readable model file ({HEADER} of {info.file_size} bytes)")
-    header = json.loads(zf.read(info).decode("utf-8"))
+    header = parse_json(zf.read(info), f"{path}: not a readable model file ({HEADER})", error=_ModelFileError,
+                        max_bytes=_HEADER_LIMIT)
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise _ModelFileError(f"{path}: not a readable model file: not a pcss classic model file "
                               f"(an archive whose {HEADER} names no format {FORMAT!r})")
     version = header.get("format_version")
     if not isinstance(version, int) or version < 2:
-        raise _ModelFileError(f"{path}: not a readable model file (model format version {version!r})")
+        raise _ModelFileError(f"{path}: not a readable model file (model format version {str(version)[:40]!r})")
     if version > FORMAT_VERSION:
         raise _ModelFileError(f"{path}: model format version {version} is newer than this pcss "
                               f"reads ({FORMAT_VERSION}): use a newer pcss, or retrain the model")
-    for key in ("feature_columns", "class_names", "neighbourhoods", "features"):
-        if not isinstance(header.get(key), list) or not all(isinstance(v, str) for v in header[key]):
-            raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: {key!r} is not "
-                                  f"a list of names)")
-    if not isinstance(header.get("metadata", {}), (dict, type(None))):
-        raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: 'metadata' is not a mapping)")
+    try:
+        validate_against(load_schema("classic_model"), header, f"its {HEADER}", strict=True)
+    except ConfigError as exc:
+        raise _ModelFileError(f"{path}: not a readable model file ({exc})") from None
+    _check_header(header, path)
     return header
+
+
+def _check_header(header: Mapping[str, Any], path) -> None:
+    """What the schema cannot say: the neighbourhoods read, are bounded and give every column."""
+    specs = []
+    for text in header["neighbourhoods"]:
+        try:
+            specs.append(Neighbourhood.parse(text))
+        except ValueError as exc:
+            raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: neighbourhoods: {exc})") from None
+        if (specs[-1].count or 0) > MAX_NEIGHBOURS or specs[-1].distance > MAX_DISTANCE:
+            raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: neighbourhoods: {text!r} is "
+                                  f"beyond what a model may ask: at most {MAX_NEIGHBOURS} neighbours and "
+                                  f"{MAX_DISTANCE:g} m)")
+    scales = {scale for spec in specs for scale in spec.scales}
+    missing = [c for c in header["feature_columns"] if split_column(c)[1] not in (None, *scales)]
+    if missing:
+        raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: feature_columns {missing[:5]} are not "
+                              f"given by its neighbourhoods {list(header['neighbourhoods'])} (scales "
+                              f"{sorted(scales)}))")
+    codes = (header.get("metadata") or {}).get("las_codes")
+    if codes is not None and len(codes) != len(header["class_names"]):
+        raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: metadata/las_codes has "
+                              f"{len(codes)} codes for the {len(header['class_names'])} class_names)")
 
 
 class _TrustedUnpickler(pickle.Unpickler):

@@ -42,10 +42,14 @@ from pcss.results.metrics import confusion_matrix, metrics_json
 from pcss.results.run import run_keys
 from pcss.train import WeightedCrossEntropy, class_weights, derive_seed
 from pcss.train.publish import load_model, train_model, training_config
+from pcss.train.sidecars import agree, check_neighbourhood
 
 log = logging.getLogger(__name__)
 SIDECAR_KIND = "point network"
+SIDECAR_SCHEMA = "point_model"
 NETWORK_LABELS = {"randlanet": "RandLA-Net"}
+# Points per network call of the test pass (num_points x inference_batch): about 2 KB each.
+MAX_POINTS_PER_CALL = 2**23
 
 
 def build_point_network(architecture: Mapping[str, Any]) -> RandLANet:
@@ -128,8 +132,33 @@ def _items_per_cloud(items: int, sizes: Sequence[int]) -> list[int]:
 
 
 def load_point_model(path: str | Path, device="cpu") -> tuple[RandLANet, dict[str, Any]]:
-    """A trained point network and its sidecar; loading executes nothing (safetensors + JSON)."""
-    return load_model(path, SIDECAR_KIND, build_point_network, device)
+    """A trained point network and its sidecar; loading executes nothing (safetensors + JSON),
+    and allocates nothing before the sidecar is checked (``point_model`` schema,
+    ``check_point_sidecar``) and the weights' shapes fit its architecture."""
+    return load_model(path, SIDECAR_KIND, build_point_network, device, schema=SIDECAR_SCHEMA,
+                      check=check_point_sidecar)
+
+
+def check_point_sidecar(sidecar: Mapping[str, Any]) -> None:
+    """ValueError naming the keys where a schema-valid sidecar disagrees with itself."""
+    arch, sampling = sidecar["architecture"], sidecar["sampling"]
+    agree("architecture/in_channels", arch["in_channels"], "3 + the number of columns", 3 + len(sidecar["columns"]))
+    agree("architecture/n_classes", arch["n_classes"], "the number of class_names", len(sidecar["class_names"]))
+    agree("feature_scaling/columns", sidecar["feature_scaling"]["columns"], "columns", sidecar["columns"])
+    for key in ("mean", "std"):
+        agree(f"feature_scaling/{key} (its length)", len(sidecar["feature_scaling"][key]),
+              "the number of columns", len(sidecar["columns"]))
+    agree("sampling/ratios (one per layer)", len(sampling["ratios"]), "architecture/dims (the layers)",
+          len(arch["dims"]))
+    cfg = SamplingConfig.from_dict(sampling)
+    if cfg.min_points() > cfg.num_points:
+        raise ValueError(f"sampling/num_points {cfg.num_points}: a patch's last layer would hold fewer than "
+                         f"k = {cfg.k} points after the ratios {list(cfg.ratios)} (it needs {cfg.min_points()})")
+    if cfg.num_points * cfg.inference_batch > MAX_POINTS_PER_CALL:
+        raise ValueError(f"sampling/num_points {cfg.num_points} x sampling/inference_batch {cfg.inference_batch} "
+                         f"is more than the {MAX_POINTS_PER_CALL:,} points a network call may take")
+    if sidecar["neighbourhood"] is not None:
+        check_neighbourhood(sidecar["neighbourhood"], "neighbourhood")
 
 
 def evaluate_randlanet(model_path: str | Path, test_dir: str | Path, metrics_path: str | Path,

@@ -26,11 +26,58 @@ from pcss.results.metrics import confusion_matrix, metrics_json, scores
 from pcss.results.run import run_keys
 from pcss.train import pick_device, predict_logits
 from pcss.train.publish import load_model
+from pcss.train.sidecars import agree, check_neighbourhood
+
+SIDECAR_SCHEMA = "range_model"
+MAX_PIXELS = 2**21        # an image's height x width (the thesis's largest: 64 x 2048 = 2**17)
 
 
 def load_range_model(path: str | Path, device="cpu"):
-    """A trained network and its sidecar; loading executes nothing (safetensors + JSON)."""
-    return load_model(path, SIDECAR_KIND, build_from_architecture, device)
+    """A trained network and its sidecar; loading executes nothing (safetensors + JSON), and
+    allocates nothing before the sidecar is checked (``range_model`` schema,
+    ``check_range_sidecar``) and the weights' shapes fit its architecture."""
+    return load_model(path, SIDECAR_KIND, build_from_architecture, device, schema=SIDECAR_SCHEMA,
+                      check=check_range_sidecar)
+
+
+def check_range_sidecar(sidecar: Mapping[str, Any]) -> None:
+    """ValueError naming the keys where a schema-valid sidecar disagrees with itself."""
+    arch, bands, n_classes = sidecar["architecture"], sidecar["bands"], len(sidecar["class_names"])
+    agree("architecture/in_channels", arch["in_channels"], "the bands and the mask", len(bands) + 1)
+    agree("architecture/n_classes", arch["n_classes"], "the number of class_names", n_classes)
+    if sidecar["label_codes"] is not None:
+        agree("label_codes (one per class)", len(sidecar["label_codes"]), "the number of class_names", n_classes)
+    _check_stats(sidecar["normalisation"], bands)
+    _check_projection(sidecar["projection"], sidecar["sensor_grid"])
+    check_neighbourhood(sidecar["feature_spec"], "feature_spec")
+
+
+def _check_stats(normalisation: Mapping[str, Any], bands: Sequence[str]) -> None:
+    stats = normalisation["stats"]
+    if (stats is None) != (normalisation["mode"] == "per_frame"):
+        raise ValueError(f"normalisation/stats: mode {normalisation['mode']!r} has "
+                         f"{'no' if stats is None else 'stored'} band statistics")
+    if stats is None:
+        return
+    for key in ("count", "mean", "std", "m2"):
+        agree(f"normalisation/stats/{key} (its length)", len(stats[key]), "its names", len(stats["names"]))
+    missing = [b for b in bands if b not in stats["names"]]
+    if missing:
+        raise ValueError(f"normalisation/stats/names {stats['names']} has no statistics for band(s) {missing}")
+
+
+def _check_projection(projection: Mapping[str, Any], sensor_grid: Mapping[str, Any] | None) -> None:
+    pixels = projection["height"] * projection["width"]
+    if pixels > MAX_PIXELS:
+        raise ValueError(f"projection/height x width is {pixels:,} pixels, more than the {MAX_PIXELS:,} an image may have")
+    if projection["kind"] == "sensor":   # a raw scan's rings and columns are read with the sensor grid
+        agree("projection/rings", projection["rings"], "projection/height", projection["height"])
+        grid = {k: (sensor_grid or {}).get(k) for k in ("rings", "columns")}
+        agree("sensor_grid", grid, "projection's rings and columns",
+              {k: projection[k] for k in ("rings", "columns")})
+    elif not projection["fov_down"] < projection["fov_up"]:
+        raise ValueError(f"projection/fov_down {projection['fov_down']} is not below projection/fov_up "
+                         f"{projection['fov_up']}")
 
 
 def model_inputs(sidecar: Mapping[str, Any]):

@@ -9,7 +9,9 @@ Every torch stage (range images, point networks, and the next one) trains the sa
 
 ``train_model`` does exactly that; the stage gives the data, the loss, the architecture record
 (a dict that ``build`` turns into the network) and the keys only it knows. ``load_model`` reads
-the pair back (executing nothing: safetensors + JSON), refusing a model of another stage.
+the pair back (executing nothing: safetensors + JSON), refusing a model of another stage, and a
+sidecar or weights that do not hold what the stage's schema and checks say, before it builds
+anything from them (``pcss.train.sidecars``).
 
 The sidecar's training record (``training``, ``best_epoch``, ``best_val_miou``, ``epochs_trained``,
 ``train_seconds``, ``validation``) is written here, the same for every stage; ``train_seconds`` is
@@ -20,7 +22,7 @@ those of the last process.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import torch
 from torch import nn
@@ -29,9 +31,9 @@ from torch.utils.data import Dataset
 from pcss.io.atomic import atomic_path
 from pcss.train.config import TrainConfig
 from pcss.train.loop import History, fit
-from pcss.train.model_files import ModelFileError, load_weights, save_weights
-
-Build = Callable[[Mapping[str, Any]], nn.Module]
+from pcss.train.model_files import (ModelFileError, brief, load_weights, read_sidecar, read_state, save_weights,
+                                    weights_header)
+from pcss.train.sidecars import Build, Check, check_sidecar, check_weights_fit
 
 
 def count_parameters(model: nn.Module) -> int:
@@ -76,11 +78,21 @@ def training_record(history: History) -> dict[str, Any]:
             "epochs_trained": len(history.epochs), "train_seconds": history.train_seconds}
 
 
-def load_model(path: str | Path, kind: str, build: Build, device: str | torch.device = "cpu"):
-    """(network in eval mode, sidecar) of a model file whose sidecar's kind is ``kind``."""
-    state, sidecar = load_weights(path, device=device)
+def load_model(path: str | Path, kind: str, build: Build, device: str | torch.device = "cpu", *,
+               schema: str, check: Check | None = None):
+    """(network in eval mode, sidecar) of a model file whose sidecar's kind is ``kind``.
+
+    The sidecar must fit the built-in schema ``schema`` (with every torch model's keys) and
+    ``check``, and the weights' shapes (from the file's header) the network its architecture
+    describes; ModelFileError naming the file and the key otherwise."""
+    path = Path(path)
+    shapes = weights_header(path)
+    sidecar = read_sidecar(path)
     if sidecar.get("kind") != kind:
-        raise ModelFileError(f"{path}: not a {kind} model (kind {sidecar.get('kind')!r})")
+        raise ModelFileError(f"{path}: not a {kind} model (kind {brief(sidecar.get('kind'))})")
+    check_sidecar(path, sidecar, schema, check)
+    check_weights_fit(path, build, sidecar["architecture"], shapes)
+    state = read_state(path, sidecar, device)
     model = build(sidecar["architecture"])
     model.load_state_dict(state)
     return model.eval(), sidecar

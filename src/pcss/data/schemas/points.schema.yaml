@@ -26,10 +26,11 @@ properties:
           dims:
             description: Each encoder layer's output width (doubled inside the block, as in the paper); one per sampling ratio.
             type: array
-            items: {type: integer, minimum: 2, multipleOf: 2}
+            items: {type: integer, minimum: 2, maximum: 2048, multipleOf: 2}
             minItems: 1
+            maxItems: 8
             default: [16, 64, 128, 256, 512]
-          feature_dim: {type: integer, minimum: 1, default: 8, description: The first fully connected layer's width.}
+          feature_dim: {type: integer, minimum: 1, maximum: 1024, default: 8, description: The first fully connected layer's width.}
           dropout: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.5}
           bn_momentum:
             description: >
@@ -47,16 +48,18 @@ properties:
       nearest neighbours per layer, the random sub-sampling ratios (one per layer), the grid
       sub-sampling cell (m), the training patch centre's noise (m, null: none), the test pass's
       stopping possibility, probability smoothing and patches per network call. Default:
-      Open3D-ML's Toronto-3D values.
+      Open3D-ML's Toronto-3D values. The maxima are those a model's sidecar may hold
+      (point_model.schema.yaml): a config cannot train a model that pcss then refuses to load.
     type: object
     additionalProperties: false
     properties:
-      num_points: {type: integer, minimum: 1, default: 65536}
-      k: {type: integer, minimum: 1, default: 16}
-      ratios: {type: array, items: {type: integer, minimum: 1}, minItems: 1, default: [4, 4, 4, 4, 2]}
-      grid: {type: number, exclusiveMinimum: 0, default: 0.05}
-      noise: {type: [number, "null"], minimum: 0, default: null}
-      threshold: {type: number, exclusiveMinimum: 0, default: 0.5}
+      num_points: {type: integer, minimum: 1, maximum: 1048576, default: 65536}
+      k: {type: integer, minimum: 1, maximum: 128, default: 16}
+      ratios: {type: array, items: {type: integer, minimum: 1, maximum: 64}, minItems: 1, maxItems: 8,
+               default: [4, 4, 4, 4, 2]}
+      grid: {type: number, minimum: 0.001, maximum: 10, default: 0.05}
+      noise: {type: [number, "null"], minimum: 0, maximum: 10, default: null}
+      threshold: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.5}
       smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.95}
       recenter:
         description: >
@@ -80,6 +83,7 @@ properties:
           23) and each patch more adds about 130 MB to the peak memory at 65,536 points.
         type: integer
         minimum: 1
+        maximum: 256
         default: 4
     default: {}
   training:

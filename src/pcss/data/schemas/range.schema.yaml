@@ -13,7 +13,8 @@ $defs:
     description: >
       Options of one network (pcss.range.networks.build_network): base_channels scales every
       layer's width (64 = the architecture as published; the demo runs 8-16; the SqueezeSeg
-      networks need an even value, SalsaNext one divisible by 4). loss and class_weights
+      networks need an even value, SalsaNext one divisible by 4; at most 512, as a model's sidecar
+      may hold: range_model.schema.yaml). loss and class_weights
       replace the network's own (SqueezeSegV2: focal; SalsaNext: cross_entropy+lovasz with
       inverse_frequency weights; the others: cross_entropy with `range: class_weights`).
       label names the entry in tables (default: the architecture's name).
@@ -22,7 +23,7 @@ $defs:
     properties:
       network: {$ref: "#/$defs/architecture"}
       label: {$ref: "#/$defs/label"}
-      base_channels: {type: integer, minimum: 1}
+      base_channels: {type: integer, minimum: 1, maximum: 512}
       loss: {$ref: "#/$defs/loss"}
       class_weights: {$ref: "#/$defs/class_weights"}
   squeezesegv2:
@@ -34,11 +35,11 @@ $defs:
     properties:
       network: {$ref: "#/$defs/architecture"}
       label: {$ref: "#/$defs/label"}
-      base_channels: {type: integer, minimum: 1}
+      base_channels: {type: integer, minimum: 1, maximum: 512}
       loss: {$ref: "#/$defs/loss"}
       class_weights: {$ref: "#/$defs/class_weights"}
       crf: {type: boolean}
-      crf_iterations: {type: integer, minimum: 1}
+      crf_iterations: {type: integer, minimum: 1, maximum: 16}
   architecture:
     description: The network a variant entry builds (an entry named after one of the six builds that one).
     enum: [unet, segnet, segunet3d, squeezesegv2, pointseg, salsanext]
@@ -210,9 +211,12 @@ properties:
           description: The split the metrics are computed on (points, one confusion matrix).
           type: string
         height:
-          description: Image rows (the thesis's 64 for every sensor, the 40-line SemanticPOSS included).
+          description: >
+            Image rows (the thesis's 64 for every sensor, the 40-line SemanticPOSS included; at
+            most 256, as a model's sidecar may hold: range_model.schema.yaml).
           type: integer
           minimum: 1
+          maximum: 256
           default: 64
         pixel_grid:
           description: >

@@ -1,0 +1,92 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: pcss point network sidecar (RandLA-Net, "kind" "point network")
+description: >
+  The keys pcss.points.jobs.train_randlanet writes beside every torch model's
+  (torch_model.schema.yaml, merged by pcss.train.sidecars.sidecar_schema). The bounds keep what
+  loading and the test pass allocate sane: points per sample, neighbours, layers and widths,
+  patches per network call, the grid cell and the voting threshold (the pass runs until every
+  point's possibility passes it: each patch adds at most 1). pcss.points.jobs.check_point_sidecar
+  checks what must agree (in_channels = 3 + the columns, n_classes = the class names, one
+  sampling ratio per layer, a patch big enough for its last layer's k, the neighbourhood).
+required: [subset, subset_label, columns, neighbourhood, sampling, feature_scaling, offset, class_weights,
+           train_points, train_points_subsampled]
+properties:
+  kind: {const: point network}
+  architecture:
+    description: pcss.points.randlanet.RandLANet's arguments (network_options of the points config).
+    type: object
+    additionalProperties: false
+    required: [network, in_channels, n_classes, dims]
+    properties:
+      network: {const: randlanet}
+      in_channels: {type: integer, minimum: 3, maximum: 1027}
+      n_classes: {type: integer, minimum: 1, maximum: 1024}
+      dims:
+        type: array
+        items: {type: integer, minimum: 2, maximum: 2048, multipleOf: 2}
+        minItems: 1
+        maxItems: 8
+      feature_dim: {type: integer, minimum: 1, maximum: 1024}
+      dropout: {type: number, minimum: 0, exclusiveMaximum: 1}
+      bn_momentum: {type: number, exclusiveMinimum: 0, maximum: 1}
+  subset: {$ref: "#/$defs/text"}
+  subset_label: {$ref: "#/$defs/text"}
+  columns:
+    description: The feature columns fed after x, y, z, in order.
+    type: array
+    items: {$ref: "#/$defs/name"}
+    uniqueItems: true
+    maxItems: 1024
+  neighbourhood:
+    description: The neighbourhood the geometric feature columns were computed at (null for none).
+    type: [string, "null"]
+    maxLength: 200
+  sampling:
+    description: pcss.points.data.SamplingConfig.to_dict (recenter, normalize, inference_batch may be absent).
+    type: object
+    additionalProperties: false
+    required: [num_points, k, ratios, grid, noise, threshold, smoothing]
+    properties:
+      num_points: {type: integer, minimum: 1, maximum: 1048576}
+      k: {type: integer, minimum: 1, maximum: 128}
+      ratios:
+        type: array
+        items: {type: integer, minimum: 1, maximum: 64}
+        minItems: 1
+        maxItems: 8
+      grid: {type: number, minimum: 0.001, maximum: 10}
+      noise: {type: [number, "null"], minimum: 0, maximum: 10}
+      threshold: {type: number, exclusiveMinimum: 0, maximum: 10}
+      smoothing: {type: number, minimum: 0, exclusiveMaximum: 1}
+      recenter:
+        type: array
+        items: {enum: [0, 1, 2]}
+        uniqueItems: true
+      normalize: {enum: [linear, none]}
+      inference_batch: {type: integer, minimum: 1, maximum: 256}
+  feature_scaling:
+    description: pcss.points.data.FeatureScaling.to_dict (one mean and one deviation per column).
+    type: object
+    additionalProperties: false
+    required: [columns, mean, std]
+    properties:
+      columns: {type: array, items: {$ref: "#/$defs/name"}, maxItems: 1024}
+      mean: {$ref: "#/$defs/numbers"}
+      std: {type: array, items: {type: number, exclusiveMinimum: 0}, maxItems: 1024}
+  offset:
+    description: The training tiles' offset (metres), the model's frame.
+    type: array
+    items: {type: number, minimum: -1.0e+9, maximum: 1.0e+9}
+    minItems: 3
+    maxItems: 3
+  class_weights:
+    type: object
+    additionalProperties: false
+    required: [formula, eps, weights, point_counts]
+    properties:
+      formula: {enum: [median_frequency, inverse_frequency, inverse_log, none]}
+      eps: {type: number, exclusiveMinimum: 0}
+      weights: {$ref: "#/$defs/numbers"}
+      point_counts: {$ref: "#/$defs/counts"}
+  train_points: {$ref: "#/$defs/count"}
+  train_points_subsampled: {$ref: "#/$defs/count"}
