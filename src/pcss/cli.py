@@ -49,7 +49,15 @@ def _convert(args: argparse.Namespace) -> None:
         raise ConfigError(f"--spec: not valid JSON ({exc})") from None
     if not isinstance(spec, dict):
         raise ConfigError(f"--spec: expected a JSON object of reader options, got {args.spec}")
-    table = io.read(args.input, args.format, offset=args.offset, unit=args.unit, **spec)
+    try:
+        table = io.read(args.input, args.format, offset=args.offset, unit=args.unit, **spec)
+    except (CloudFormatError, ConfigError):
+        raise
+    except (TypeError, ValueError) as exc:
+        if not spec:
+            raise
+        # the options go to the format's reader as given: one it cannot take is their mistake
+        raise ConfigError(f"--spec: reader options {args.spec} do not fit {args.input} ({exc})") from None
     io.write(table, args.output, args.output_format)
     print(f"{args.output}: {table.num_rows} points")
 
@@ -150,14 +158,15 @@ def _model_kind(model: str) -> str:
     """ "point network" for a torch model file (a .safetensors, or a model whose sidecar says so),
     else "classic". A .safetensors of another kind goes to the point path, which refuses it
     naming the file; nothing is loaded here (the sidecar is read as JSON)."""
-    import json
     from pathlib import Path
+
+    from pcss.schema import parse_json
 
     path = Path(model)
     if path.suffix == ".safetensors":
         return "point network"
-    try:
-        doc = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+    try:   # bounded: a hostile sidecar beside a classic model must not exhaust the stack
+        doc = parse_json(path.with_suffix(".json").read_bytes(), str(path.with_suffix(".json")))
     except (OSError, ValueError):
         return "classic"
     return "point network" if isinstance(doc, dict) and doc.get("kind") == "point network" else "classic"
@@ -246,8 +255,24 @@ def main(argv: Sequence[str] | None = None) -> int:
 _THRESHOLDS = (100_000, 50, 50)
 
 
+# Counts several commands take (--threads: features, predict, label-frames; --jobs: rank), checked
+# once for all of them: 0 or a negative number would mean "all cores", "all but one" or an error
+# deep inside numba, scikit-learn, scipy or torch, depending on the command; a huge one overflows
+# their C ints. 1024: more cores than a machine pcss runs on has.
+_COUNT_OPTIONS = ("threads", "jobs")
+MAX_THREADS = 1024
+
+
+def _check_counts(args: argparse.Namespace) -> None:
+    for dest in _COUNT_OPTIONS:
+        value = getattr(args, dest, None)
+        if value is not None and not 1 <= value <= MAX_THREADS:
+            raise ConfigError(f"--{dest}: a number of threads from 1 to {MAX_THREADS}, got {value}")
+
+
 def _run(args: argparse.Namespace) -> int:
     try:
+        _check_counts(args)
         args.run(args)
     except (CloudFormatError, ConfigError) as exc:
         print(f"pcss: error: {exc}", file=sys.stderr)

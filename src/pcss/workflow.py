@@ -17,7 +17,7 @@ import os
 from typing import Any, Mapping
 
 from pcss.datasets import synthetic as synth
-from pcss.datasets.registry import load_dataset
+from pcss.datasets.registry import check_name, load_dataset
 from pcss.datasets.samples import absent_message, is_sample, missing_files
 from pcss.errors import ConfigError
 from pcss.features import registry
@@ -46,6 +46,7 @@ def validate_config(config: dict, where: str = "config") -> dict:
             config[section] = validated(section, config[section], f"{where} ({section})")
     os.environ.setdefault("PCSS_DATASETS_ROOT", config["datasets_root"])
     for name, options in config["datasets"].items():
+        check_name(name, f"{where}: datasets/{name}")   # a name, never a path (load_dataset takes both)
         ds = load_dataset(name, config["dataset_dirs"])
         for split in options.get("splits") or []:
             ds.parts(split)

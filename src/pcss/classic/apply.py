@@ -99,8 +99,13 @@ def predict_cloud(saved, cloud: pa.Table, *, to_metres: float = 1.0, threads: in
     if n == 0:
         raise ValueError("the cloud has no points")
     offset = canonical.metadata(cloud).get("offset") or [0.0, 0.0, 0.0]
-    xyz = np.column_stack([cloud.column(a).to_numpy().astype(np.float64) + float(o)
-                           for a, o in zip("xyz", offset)]) * float(to_metres)
+    with np.errstate(over="ignore"):   # refused below
+        xyz = np.column_stack([cloud.column(a).to_numpy().astype(np.float64) + float(o)
+                               for a, o in zip("xyz", offset)]) * float(to_metres)
+    overflowed = int(np.count_nonzero(~np.isfinite(xyz).all(axis=1)))
+    if overflowed:   # the cloud's own coordinates are finite (pcss.io checks them on reading)
+        raise ConfigError(f"to_metres={to_metres} (--to-metres): {overflowed} point(s) get coordinates in "
+                          "metres that are not finite")
     X = model_features(saved, xyz, threads)
     # a per-cloud mode scales with this cloud's own statistics, as the workflow does a split's
     X = normalise(X, model_normalisation(saved), CloudStats.of(X))
@@ -146,7 +151,7 @@ def with_prediction(cloud: pa.Table, result: CloudPrediction, column: str = "cla
 
     values = result.codes
     if las and values.size and (values.min() < 0 or values.max() > 255):
-        raise ValueError("codes outside 0..255 cannot be a LAS classification (unclassified "
+        raise ConfigError("codes outside 0..255 cannot be a LAS classification (unclassified "
                          "points with class indices): pass undefined_code in 0..255")
     meta = canonical.metadata(cloud)
     names = [c for c in cloud.column_names if c not in (column, "predicted")]

@@ -32,9 +32,10 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 
-from pcss.errors import ConfigError
+from pcss.errors import CloudFormatError, ConfigError
 
 
 # The options only a classic model uses (argparse dests); ``pcss predict`` with another kind of
@@ -65,7 +66,8 @@ def add_predict_arguments(p: argparse.ArgumentParser, *, model_help: str | None 
     p.add_argument("--format", choices=sorted(io.FORMATS), help="input format (default: from the extension)")
     p.add_argument("--unit", choices=sorted(UNITS_TO_METRES),
                    help="unit of the input coordinates (default metres)")
-    p.add_argument("--to-metres", type=float, metavar="F", help="metres per coordinate unit (overrides --unit)")
+    p.add_argument("--to-metres", type=_metres_per_unit, metavar="F",
+                   help="metres per coordinate unit (overrides --unit)")
     p.add_argument("--column", default="class", help="name of the prediction column (Parquet / PLY; "
                    "LAS output always puts it in the classification)")
     p.add_argument("--codes", choices=("auto", "las", "index"), default="auto",
@@ -80,6 +82,26 @@ def add_predict_arguments(p: argparse.ArgumentParser, *, model_help: str | None 
     return p
 
 
+def _metres_per_unit(text: str) -> float:
+    """``--to-metres``: a positive, finite factor (inf or nan makes every coordinate undefined)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"metres per coordinate unit must be positive and finite, got {text}")
+    return value
+
+
+def _check_undefined_code(code: int | None, las_out: bool) -> None:
+    """ConfigError unless ``--undefined-code`` fits the output's class column: a LAS
+    classification holds 0..255, the class column of a table is int32."""
+    low, high, column = ((0, 255, "a LAS classification") if las_out
+                         else (-2 ** 31, 2 ** 31 - 1, "an int32 class column"))
+    if code is not None and not low <= code <= high:
+        raise ConfigError(f"--undefined-code: {code} does not fit {column} ({low}..{high})")
+
+
 def run_predict(args: argparse.Namespace) -> None:
     from pcss import io
     from pcss.classic.apply import predict_cloud, with_prediction
@@ -89,6 +111,8 @@ def run_predict(args: argparse.Namespace) -> None:
 
     logging.basicConfig(level=logging.WARNING)
     refuse_overwriting_inputs(args.output, args.input, args.model)
+    las_out = io.infer_format(args.output) == "las"
+    _check_undefined_code(args.undefined_code, las_out)
     try:
         saved = load_model(args.model)
     except ValueError as exc:            # names the file already
@@ -97,14 +121,16 @@ def run_predict(args: argparse.Namespace) -> None:
         raise ConfigError(f"{args.model}: cannot load the model ({exc})") from exc
     factor = unit_factor(args.unit, args.to_metres)
     cloud = io.read(args.input, args.format)
+    if cloud.num_rows == 0:
+        raise CloudFormatError(args.input, "the cloud has no points")
     note = unstated_unit_note(io.metadata(cloud).get("unit"), factor, unit=args.unit, to_metres=args.to_metres,
                               source=args.input)
     if note:
         print(note, file=sys.stderr)
-    las_out = io.infer_format(args.output) == "las"
     undefined = args.undefined_code
-    if undefined is None and las_out and args.fill == "none" and \
-            (args.codes == "index" or not saved.metadata.get("las_codes")):
+    # class indices' -1 does not fit a LAS classification: unclassified points (--fill none, or
+    # no point with defined features to fill from) get 255 there
+    if undefined is None and las_out and (args.codes == "index" or not saved.metadata.get("las_codes")):
         undefined = 255
     result = predict_cloud(saved, cloud, to_metres=factor, threads=args.threads, fill=args.fill,
                            codes=args.codes, undefined_code=undefined)

@@ -19,7 +19,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 import yaml
 
@@ -34,6 +34,9 @@ ENV_DEFAULTS = {"PCSS_SHARED_DATA": "resources/samples",
                 "PCSS_DATASETS_ROOT": "resources/datasets"}
 
 SearchPath = str | Path | Iterable[str | Path] | None
+
+# A registry name: the dataset schema's identifier ($defs/identifier), which every entry's name is.
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 _VAR = re.compile(r"\$\{(\w+)(?::-([^}]*))?\}")
 
@@ -141,6 +144,8 @@ class Dataset:
                 raise ConfigError(f"dataset {self.name}: split list {list_file} does not exist")
             return [list_file]
         lines = [line.split() for line in list_file.read_text().splitlines() if line.strip()]
+        for number, fields in enumerate(lines, 1):
+            check_inside(fields[0], f"{list_file}: line {number}")
         return [self.root / fields[0] for fields in lines]
 
     def parts(self, split: str) -> tuple[SplitPart, ...]:
@@ -158,8 +163,17 @@ def search_path(dirs: SearchPath = None) -> list[Path]:
     return [*(Path(d) for d in dirs), BUILTIN_DATASETS]
 
 
+def check_name(name: str, where: str = "dataset name") -> None:
+    """ConfigError unless ``name`` is a registry name (the schema's identifier, as every entry's
+    ``name`` is): one like ``../../x`` would find a ``<name>.yaml`` outside the registry folders."""
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ConfigError(f"{where}: {name!r} is not a dataset name (lower-case letters, digits and _, "
+                          "starting with a letter: an entry <name>.yaml of the registry)")
+
+
 def entry_path(name: str, dirs: SearchPath = None) -> Path:
     """The file of dataset ``name``: the first ``<name>.yaml`` along the search path."""
+    check_name(name)
     folders = search_path(dirs)
     for folder in folders:
         path = folder / f"{name}.yaml"
@@ -186,7 +200,31 @@ def load_dataset(name_or_path: str | Path, dirs: SearchPath = None) -> Dataset:
     return _build(doc, path)
 
 
+def check_inside(relative: str, where: str) -> None:
+    """ConfigError unless a path relative to a dataset's location stays under it: not absolute,
+    no ``..`` out of it (decided on the text, before anything is read or written there)."""
+    if os.path.isabs(relative) or os.path.normpath(relative).split(os.sep)[0] == os.pardir:
+        raise ConfigError(f"{where}: {relative!r} leaves the dataset's location (give a path under it)")
+
+
+def _location_paths(doc: dict) -> Iterator[tuple[str, str]]:
+    """(key, path) of every path an entry gives relative to its location."""
+    for i, item in enumerate((doc.get("sample") or {}).get("files") or []):
+        yield f"sample/files/{i}/path", item["path"]
+    for split, parts in (doc.get("splits") or {}).items():
+        for i, part in enumerate(parts):
+            for j, pattern in enumerate(part.get("files") or ()):
+                yield f"splits/{split}/{i}/files/{j}", pattern
+            if part.get("list_file"):
+                yield f"splits/{split}/{i}/list_file", part["list_file"]
+    for i, item in enumerate((doc.get("source") or {}).get("archives") or []):
+        if item.get("extract_to"):
+            yield f"source/archives/{i}/extract_to", item["extract_to"]
+
+
 def _build(doc: dict, path: Path) -> Dataset:
+    for key, relative in _location_paths(doc):
+        check_inside(relative, f"{path}: {key}")
     classes = {int(k): str(v) for k, v in (doc.get("classes") or {}).items()}
     maps = {}
     for map_name, spec in (doc.get("class_maps") or {}).items():

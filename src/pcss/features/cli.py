@@ -61,6 +61,8 @@ def run_features(args: argparse.Namespace) -> None:
     else:         # the cloud plus the features
         cloud = io.read(args.input, args.format)
         xyz, intensity, meta = coordinates(cloud, intensity=True)
+    if len(xyz) == 0:   # no neighbourhood to compute, no table to write
+        raise CloudFormatError(args.input, "the cloud has no points")
     if "intensity" in names and intensity is None:
         raise ConfigError(f"--features intensity: {args.input} has no intensity field")
     scale = UNITS_TO_METRES[args.unit]

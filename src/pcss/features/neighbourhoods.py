@@ -40,6 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 
 KINDS = ("radius", "knn", "min")
+# Bounds of a spec (radii in metres): below a micrometre, the finest column of the search grid
+# (pcss.features.compute), a sphere holds the point alone and the density estimate's cells
+# underflow; a count beyond int32 can never be reached by a neighbours_* column (int32) and
+# overflows the kernels' integers.
+MIN_RADIUS = 1e-6
+MAX_COUNT = 2 ** 31 - 1
 
 _NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)"
 _RADIUS_RE = re.compile(rf"^r({_NUMBER}(?:-{_NUMBER})*)$")
@@ -65,6 +71,8 @@ class Neighbourhood:
         radii = tuple(sorted(float(r) for r in self.radii))
         if not radii or any(not math.isfinite(r) or r <= 0 for r in radii):
             raise ValueError(f"neighbourhood radii must be positive and finite, got {self.radii}")
+        if radii[0] < MIN_RADIUS:
+            raise ValueError(f"neighbourhood radii must be at least {MIN_RADIUS} m, got {self.radii}")
         if len(set(radii)) != len(radii):
             raise ValueError(f"neighbourhood radii must be distinct, got {self.radii}")
         if self.kind == "radius" and self.count is not None:
@@ -72,9 +80,9 @@ class Neighbourhood:
         if self.kind != "radius":
             if len(radii) != 1:
                 raise ValueError(f"a {self.kind} neighbourhood takes one distance, got {radii}")
-            if self.count is None or int(self.count) != self.count or self.count < 1:
+            if self.count is None or not 1 <= self.count <= MAX_COUNT or int(self.count) != self.count:
                 raise ValueError(
-                    f"a {self.kind} neighbourhood needs a count >= 1, got {self.count}")
+                    f"a {self.kind} neighbourhood needs a count >= 1 and <= {MAX_COUNT}, got {self.count}")
             object.__setattr__(self, "count", int(self.count))
         object.__setattr__(self, "radii", radii)
 

@@ -6,7 +6,12 @@
 INPUT is one SemanticKITTI-layout scan (``.bin``: float32 x, y, z, remission) or a folder of
 them; OUT_DIR receives one ``.label`` per scan (uint32, the semantic id in the low 16 bits, as
 SemanticKITTI writes them), each point labelled, hidden ones (several points in one pixel) and
-no-returns included. What the model was trained with is applied as stored in its JSON sidecar:
+no-returns included. The scans' own labels are not read, and OUT_DIR may not be where they lie
+(the sequence's ``labels/`` folder, or beside the scans): refused before any work. In a folder
+every good scan is labelled and each bad one (empty, truncated...) named; the command ends with
+"N labelled, M failed" and exits with 2 when any failed.
+
+What the model was trained with is applied as stored in its JSON sidecar:
 the projection (image size, field of view or the sensor's ring/column grid), the feature
 neighbourhood of its geometric bands (computed on each scan, no-returns left out), the band
 normalisation and RangeNet++'s KNN post-processing (``--no-knn`` for the pixels' labels alone).
@@ -53,27 +58,35 @@ def scans(path: Path) -> list[Path]:
     return [path]
 
 
+def label_targets(inputs: list[Path], out: Path, model: str) -> list[Path]:
+    """The .label file of each scan in ``out``; ConfigError before any work when one would
+    replace a file the command reads, or the ground truth of its scan (its own .label, in the
+    scan's label folder or beside it, where it would also be read as the truth afterwards)."""
+    from pcss.io.atomic import refuse_overwriting_inputs
+    from pcss.io.kitti import label_path_for
+
+    sidecar = Path(model).with_suffix(".json")
+    found = []
+    for scan in inputs:
+        target = out / f"{scan.stem}.label"
+        refuse_overwriting_inputs(target, scan, model, sidecar, label_path_for(scan), scan.with_suffix(".label"))
+        found.append(target)
+    return found
+
+
 def run_label_frames(args: argparse.Namespace) -> None:
-    from pcss.range.evaluation import load_range_model
-    from pcss.range.scans import label_scan
     from pcss.train import pick_device
 
     logging.basicConfig(level=logging.INFO, format="pcss label-frames: %(message)s")
-    if args.threads is not None and args.threads < 1:
-        raise ConfigError(f"--threads must be at least 1, got {args.threads}")
     inputs = scans(Path(args.input))
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: output must be a folder")
-    if any(p.resolve().parent == out.resolve() and p.suffix == ".label" for p in inputs):
-        raise ConfigError(f"{out}: would overwrite an input")
+    outputs = label_targets(inputs, out, args.model)
     if args.threads:
         import torch
         torch.set_num_threads(args.threads)
-    try:
-        model, sidecar = load_range_model(args.model)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+    model, sidecar = _load(args.model)
     device = pick_device(args.device)
     model.to(device)
     codes = args.codes
@@ -82,8 +95,40 @@ def run_label_frames(args: argparse.Namespace) -> None:
     if codes == "raw" and not sidecar.get("label_codes"):
         raise ConfigError(f"{args.model}: the model stores no raw label ids; use --codes index")
     out.mkdir(parents=True, exist_ok=True)
-    for path in inputs:
-        target = out / f"{path.stem}.label"
-        n, seen = label_scan(model, sidecar, path, target, codes=codes, knn=not args.no_knn,
-                             device=device, threads=args.threads)
-        print(f"{target}: {n} points ({seen} with a pixel)", file=sys.stderr)
+    options = dict(codes=codes, knn=not args.no_knn, device=device, threads=args.threads)
+    failed = sum(not _label_one(model, sidecar, scan, target, options) for scan, target in zip(inputs, outputs))
+    summary = f"{len(inputs) - failed} labelled, {failed} failed"
+    if failed:   # every good scan is labelled first; the batch still fails (exit 2)
+        raise CloudFormatError(args.input, summary)
+    print(f"pcss label-frames: {summary}", file=sys.stderr)
+
+
+def _load(path: str):
+    """The range model and its sidecar; ConfigError naming the file for anything unusable."""
+    from pcss.range.evaluation import load_range_model
+
+    try:
+        return load_range_model(path)
+    except ValueError as exc:   # ModelFileError, another kind of model: the message names the file
+        raise ConfigError(str(exc)) from None
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f"{path}: its sidecar does not describe a range network ({exc!r} missing "
+                          "or malformed)") from None
+    except RuntimeError as exc:   # weights of another architecture than the sidecar says
+        raise ConfigError(f"{path}: the weights do not fit the sidecar's architecture ({exc})") from None
+
+
+def _label_one(model, sidecar, scan: Path, target: Path, options) -> bool:
+    """Label one scan; a bad one (empty, truncated, unreadable) is named and False returned."""
+    from pcss.range.scans import label_scan
+
+    try:
+        n, seen = label_scan(model, sidecar, scan, target, **options)
+    except CloudFormatError as exc:
+        print(f"pcss: error: {exc}", file=sys.stderr)
+        return False
+    except OSError as exc:
+        print(f"pcss: error: {exc.filename or scan}: {exc.strerror or exc}", file=sys.stderr)
+        return False
+    print(f"{target}: {n} points ({seen} with a pixel)", file=sys.stderr)
+    return True

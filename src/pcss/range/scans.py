@@ -18,13 +18,10 @@ def scan_frame(path: str | Path, sidecar: Mapping[str, Any], *, threads: int | N
     from pcss.features.columns import split_column
     from pcss.features.registry import resolve
     from pcss.features.tiles import tile_feature_table
-    from pcss.io.canonical import update_metadata
-    from pcss.io.kitti import read_kitti
     from pcss.range.bands import feature_columns, needs_features
 
     grid = sidecar.get("sensor_grid") if sidecar["projection"].get("kind") == "sensor" else None
-    table = read_kitti(path, grid=grid, label_path=None)
-    table = update_metadata(table, tile={"id": Path(path).stem, "mode": "frames"})
+    table = read_scan(path, grid)
     bands = list(sidecar["bands"])
     features = None
     if needs_features(bands):
@@ -32,6 +29,17 @@ def scan_frame(path: str | Path, sidecar: Mapping[str, Any], *, threads: int | N
         features = tile_feature_table(table, sidecar["feature_spec"], resolve(wanted),
                                       threads=threads, tile_file=str(path))
     return make_frame(table, features, sidecar["projection"], sidecar["feature_spec"], bands)
+
+
+def read_scan(path: str | Path, grid: Mapping[str, Any] | None = None):
+    """A raw scan's points (with ring and column ids on a sensor grid) as a frame tile, its labels
+    left unread: labelling needs none, and a missing or damaged ``.label`` beside a good scan
+    must not stop it."""
+    from pcss.io.canonical import update_metadata
+    from pcss.io.kitti import read_kitti
+
+    table = read_kitti(path, grid=grid, read_labels=False)
+    return update_metadata(table, tile={"id": Path(path).stem, "mode": "frames"})
 
 
 def label_scan(model, sidecar: Mapping[str, Any], path: str | Path, target: str | Path, *, codes: str = "index",

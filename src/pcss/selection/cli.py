@@ -23,7 +23,7 @@ from pcss.io.atomic import refuse_overwriting_inputs
 from pcss.selection.config import load_subsets_config
 from pcss.selection.data import feature_columns
 from pcss.selection.files import write_scores_json
-from pcss.selection.scorers import SCORERS, score
+from pcss.selection.scorers import MAX_SEED, SCORERS, score
 
 
 def add_rank_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -39,7 +39,7 @@ def add_rank_parser(subparsers: argparse._SubParsersAction) -> argparse.Argument
     p.add_argument("--labels-from", help="row-aligned cloud tile holding the label column")
     p.add_argument("--ignore-class", type=int, help="class id to leave out (e.g. -1)")
     p.add_argument("--config", help="subsets config whose scorer settings to use (path or dataset name)")
-    p.add_argument("--seed", type=int, help="seed for the sampling scorers (relieff, rf)")
+    p.add_argument("--seed", type=int, help=f"seed for the sampling scorers (relieff, rf): 0 to {MAX_SEED}")
     p.add_argument("--jobs", type=int, default=1, help="threads for relieff's kd-tree queries and the forest")
     p.set_defaults(run=run_rank)
     return p
@@ -74,6 +74,8 @@ def _settings(args: argparse.Namespace, methods: list[str]) -> dict[str, dict]:
 def run_rank(args: argparse.Namespace) -> None:
     refuse_overwriting_inputs(args.out, args.features, args.labels_from,
                               args.config if args.config and Path(args.config).suffix else None)
+    if args.seed is not None and not 0 <= args.seed <= MAX_SEED:
+        raise ConfigError(f"--seed: a seed from 0 to {MAX_SEED}, got {args.seed}")
     methods = [m.strip() for m in args.method.split(",") if m.strip()]
     unknown = [m for m in methods if m not in SCORERS]
     if unknown or not methods:

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from pcss.datasets.registry import check_name
 from pcss.errors import ConfigError
 from pcss.features.columns import column, scale_of
 from pcss.schema import builtin, load_schema, validate_against
@@ -68,7 +69,8 @@ def column_suffix_of(neighbourhood: str, where: str) -> str:
 def load_subsets_config(path: str | Path) -> SubsetsConfig:
     """Read, validate and cross-check a subsets YAML (a bare name means the built-in one)."""
     path = Path(path)
-    if not path.suffix and not path.exists():
+    if not path.suffix and not path.exists():   # a dataset's name, never a way out of the folder
+        check_name(str(path), "subsets config")
         path = BUILTIN_SUBSETS / f"{path}.yaml"
     try:
         with open(path) as fh:

@@ -21,6 +21,11 @@ log = logging.getLogger(__name__)
 
 FeatureInput = pa.Table | Mapping[str, Any]
 
+# More classes than any point-cloud benchmark has (LAS holds 256 classification codes): a label of
+# more distinct values is a measurement or an id, not a class, and ReliefF's searches (a pair of
+# classes each) and the forest's nodes (a count per class each) grow with the classes' number.
+MAX_CLASSES = 256
+
 
 @dataclass(frozen=True)
 class Prepared:
@@ -104,6 +109,10 @@ def prepare(features: FeatureInput, classes: Any, columns: Sequence[str] | None 
         why = f"; column(s) {empty} are undefined (NaN or infinite) at every point" if empty else ""
         raise CloudFormatError(source, f"scoring needs at least two classes among the {int(keep.sum())} "
                                        f"usable points, found {class_ids.tolist()}{why}")
+    if len(class_ids) > MAX_CLASSES:
+        raise CloudFormatError(source, f"the label has {len(class_ids)} distinct values among the {int(keep.sum())} "
+                                       f"usable points; scoring takes at most {MAX_CLASSES} classes "
+                                       "(is it a class column?)")
     prepared = Prepared(X[keep], y.astype(np.int64), names, class_ids,
                         int(undefined_mask.sum()), int(ignored_mask.sum()))
     log.info("scoring %d points (%d undefined, %d ignored left out), %d features, %d classes",

@@ -92,8 +92,15 @@ def _mdl_accepts(whole: np.ndarray, left: np.ndarray, right: np.ndarray) -> bool
     n1 = left.sum()
     gain = h - (n1 * h1 + (n - n1) * h2) / n
     k, k1, k2 = (int(np.count_nonzero(c)) for c in (whole, left, right))
-    delta = math.log2(3.0 ** k - 2.0) - (k * h - k1 * h1 - k2 * h2)
+    delta = _log2_3k_minus_2(k) - (k * h - k1 * h1 - k2 * h2)
     return gain > (math.log2(n - 1) + delta) / n
+
+
+def _log2_3k_minus_2(k: int) -> float:
+    """log2(3^k - 2) for k classes in an interval. 3.0 ** k overflows from k = 647 on (a label
+    column of many distinct values); long before, the -2 is below a float's precision, so
+    there it is k log2(3)."""
+    return math.log2(3.0 ** k - 2.0) if k < 600 else k * math.log2(3.0)
 
 
 def _best_cut(table: np.ndarray) -> int | None:

@@ -21,6 +21,8 @@ SCORERS: dict[str, Callable[..., Scores]] = {
 
 # Arguments every scorer takes that are not scorer settings.
 _COMMON = {"features", "classes", "columns", "ignore_class", "source"}
+# scikit-learn's random_state (the forest) takes 0 .. 2**32 - 1; numpy's generators no negative seed
+MAX_SEED = 2 ** 32 - 1
 
 
 def settings_of(method: str) -> dict[str, Any]:
@@ -41,6 +43,9 @@ def check_settings(method: str, settings: Mapping[str, Any], where: str = "score
     if unknown:
         raise ConfigError(f"{where}/{method}: unknown setting(s) {unknown}; "
                           f"known: {sorted(settings_of(method))}")
+    seed = settings.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"{where}/{method}: seed must be a whole number from 0 to {MAX_SEED}, got {seed!r}")
 
 
 def score(features: FeatureInput, classes: Any, methods: Sequence[str],
