@@ -257,10 +257,10 @@ def range_tiny_training(seed: int) -> dict:
 _FRAMES: dict = {}
 
 
-@case("range_stage", {"loss_ratio": (0.8, "<"), "oa_over_majority": (0.01, ">")},
+@case("range_stage", {"loss_ratio": (0.8, "<"), "oa_over_majority": (0.1, ">")},
       "untrained: loss ratio 1, OA about the majority class's share")
 def range_stage(seed: int) -> dict:
-    """tests/range/test_stage.py: U-Net, 5 epochs on the tiny frames, evaluated on the test frames."""
+    """tests/range/test_stage.py: U-Net, 16 epochs on the tiny frames, evaluated on the test frames."""
     import json
     import tempfile
 

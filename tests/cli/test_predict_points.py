@@ -131,8 +131,9 @@ def test_a_las_is_labelled_with_class_indices_and_keeps_its_own_classification(m
     predicted = np.asarray(las.classification)
     assert predicted.max() < len(CLASSES)                                         # every point: a class index
     # the inputs are what the network was trained on (frame, colours, features): it labels the street
-    # benchmarks/threshold_spread.py predict_points (4 training seeds x 1 / 2 threads): 0.996 +-
-    # 0.001, 79 sd above 0.9; labelling every point ground would score 0.60
+    # benchmarks/threshold_spread.py predict_points (3 training seeds x 1 / 2 threads, after the
+    # validation region and Open3D-ML's patch preprocessing): 0.984 +- 0.015 (0.966-0.996), 5.8 sd
+    # above 0.9; labelling every point ground would score 0.60
     assert (predicted[:-1] == kind[:-1]).mean() > 0.9
     np.testing.assert_array_equal(np.asarray(las["label"]), LAS_CODES[kind])      # its own, as extra bytes
     assert io.metadata(io.read(target))["class_names"] == CLASSES

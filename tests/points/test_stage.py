@@ -116,9 +116,9 @@ def test_training_lowers_the_loss_and_scores_every_test_point(trained, splits, t
     out, info = trained
     history = json.loads((out / "randlanet.history.json").read_text())
     losses = [e["train_loss"] for e in history["epochs"]]
-    # benchmarks/threshold_spread.py points_stage (4 data / training seeds x 1 / 2 threads): loss
-    # ratio 0.094 +- 0.013 (46 sd below 0.7); OA minus the majority class's share (0.60) 0.381 +-
-    # 0.005 (63 sd above 0.1)
+    # benchmarks/threshold_spread.py points_stage (3 data / training seeds x 1 / 2 threads, after
+    # the validation region and Open3D-ML's patch preprocessing): loss ratio 0.075 +- 0.016 (39 sd
+    # below 0.7); OA minus the majority class's share (0.60) 0.374 +- 0.003 (82 sd above 0.1)
     assert losses[-1] < 0.7 * losses[0], losses
     assert info["architecture"]["in_channels"] == 7 and info["columns"] == ["r", "g", "b", "verticality_k100"]
     doc = evaluate_randlanet(out / "randlanet.safetensors", splits["test"], tmp_path / "m.json", tmp_path / "r.npz",

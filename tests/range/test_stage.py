@@ -31,7 +31,7 @@ def _settings(network="unet", **over):
     s = {"network": network, "network_options": {"base_channels": 4},
          "bands": ["x", "y", "z", "range", "linearity", "planarity", "sphericity"],
          "setting": f"w{WIDTH}-m20-custom", "setting_label": "tiny",
-         "training": {"epochs": 5, "steps_per_epoch": 12, "batch_size": 2, "lr": 0.01, "optimizer": "adam",
+         "training": {"epochs": 16, "steps_per_epoch": 12, "batch_size": 2, "lr": 0.01, "optimizer": "adam",
                       "seed": 1, "threads": 1},
          "loss": "cross_entropy", "class_weights": "median_frequency", "normalisation": "train",
          "augment": {"flip": True, "rotate": True}, "val_fraction": 0.34, "val_gap": 0, "seed": 1}
@@ -73,7 +73,7 @@ def test_training_lowers_the_loss_and_beats_the_majority_class(trained, images, 
     model_path, info = trained
     history = json.loads(model_path.with_name("unet.history.json").read_text())
     losses = [e["train_loss"] for e in history["epochs"]]
-    assert losses[-1] < 0.8 * losses[0], losses       # 0.512 +- 0.021 (threshold_spread.py range_stage)
+    assert losses[-1] < 0.8 * losses[0], losses       # 0.165 +- 0.030 (threshold_spread.py range_stage)
     assert info["train_frames"] == 2 and info["val_frames"] == 1      # whole frames held back
     # one sequence: the last frame validates, as a block (a gap of 0: three frames have no room)
     assert info["validation"]["mode"] == "contiguous block" and info["validation"]["frames"] == ["00_000002"]
@@ -81,10 +81,12 @@ def test_training_lowers_the_loss_and_beats_the_majority_class(trained, images, 
                            {"postprocess": KNN, "network_label": "U-Net", "figure_frames": 1},
                            split="test", dataset="synthetic_frames", progress=False)
     support = np.array([doc["per_class"][c]["support"] for c in doc["class_names"]])
-    # benchmarks/threshold_spread.py range_stage (4 training seeds x 1 / 2 threads): OA minus the
-    # majority class's share (0.33) 0.107 +- 0.023, 0.076-0.138; 0.01 lies 4.1 sd below (on about
-    # 50,000 points a constant labelling cannot beat the majority's share)
-    assert doc["overall_accuracy"] > support.max() / support.sum() + 0.01
+    # benchmarks/threshold_spread.py range_stage (6 training seeds; the training pins 1 thread, so
+    # 2 threads repeat it): OA minus the majority class's share (0.33) 0.500 +- 0.052, 0.410-0.557;
+    # 0.1 lies 7.7 sd below (a constant labelling cannot beat the majority's share). With one
+    # frame held out for validation, 5 epochs gave 0.136 +- 0.067 (0.01 only 1.9 sd away), 10
+    # epochs 0.403 +- 0.110: 16 epochs of 12 steps here.
+    assert doc["overall_accuracy"] > support.max() / support.sum() + 0.1
     # every labelled point of the split is scored, hidden ones included
     frames = [load_frame(p) for p in sorted((images["test"].parent).glob("*.npz"))]
     assert doc["points"] == sum(int(np.count_nonzero((f.point_class >= 0) & (f.rows >= 0))) for f in frames)

@@ -142,6 +142,16 @@ def test_demo_trains_and_scores_the_six_range_networks(demo_run):
     (SemanticPOSS's layout) with a run value in every network's column."""
     import json
 
+    # OA minus the majority share (0.33 of the test frames' points; the majority-class model
+    # scores 0), benchmarks/threshold_spread.py demo_deep on config.yaml as shipped: training
+    # seeds 42, 1000, 1001, 1002 at 1 thread and 1000 at 2 (the demo pins 1 thread per job):
+    # unet 0.520 +- 0.067 (floor 0.1 at 6.3 sd), segnet 0.356 +- 0.052 (4.9 sd), segunet3d
+    # 0.543 +- 0.020 (22 sd), squeezesegv2 0.265 +- 0.033 (5.1 sd), pointseg 0.284 +- 0.046
+    # (4.0 sd). SalsaNext is far from trained after 160 steps and lands in two modes, 0.135-0.187
+    # or 0.432-0.456 (0.270 +- 0.160): no floor sits 4 sd away, so it is held to what does not
+    # depend on the trajectory: its training loss falls (last epoch / first 0.50, 0.59, 0.60 over
+    # three trainings: the bound 0.8 is 4.1 sd away; an untrained network's is 1) and it beats
+    # the majority-class model on the same points (the lowest of the five +0.135).
     results = demo_run / "results" / "range"
     for network in ("unet", "segnet", "segunet3d", "squeezesegv2", "pointseg", "salsanext"):
         model = results / "models" / "synthetic_frames" / "w512-m50-features" / f"{network}.safetensors"
@@ -150,7 +160,12 @@ def test_demo_trains_and_scores_the_six_range_networks(demo_run):
                           / f"{network}.json").read_text())
         support = [doc["per_class"][c]["support"] for c in doc["class_names"]]
         majority = max(support) / sum(support)
-        assert doc["overall_accuracy"] > majority + 0.1, (network, doc["overall_accuracy"], majority)
+        if network == "salsanext":   # far from trained in 160 steps: what it learned, not how far (below)
+            losses = [e["train_loss"] for e in json.loads(model.with_name("salsanext.history.json").read_text())["epochs"]]
+            assert losses[-1] < 0.8 * losses[0], losses
+            assert doc["overall_accuracy"] > majority, (network, doc["overall_accuracy"], majority)
+        else:
+            assert doc["overall_accuracy"] > majority + 0.1, (network, doc["overall_accuracy"], majority)
         assert doc["run"]["stage"] == "range" and doc["without_postprocess"]["mean_iou"] is not None
     report = demo_run / "results" / "report" / "chapter3" / "synthetic_frames"
     for stem in ("table_3_1", "table_3_3", "table_3_5", "table_3_7"):
@@ -171,6 +186,8 @@ def test_demo_trains_randlanet_per_subset_and_writes_chapter4(demo_run):
     beside the published values, Table 4.2 (SPG) published only, Figure 4.5."""
     import json
 
+    # OA minus the majority share (0.39), the same five runs as the range networks': D1 0.442 +-
+    # 0.030 (floor 0.1 at 11 sd), D3 0.537 +- 0.008 (52 sd), D9 0.558 +- 0.036 (13 sd).
     results = demo_run / "results" / "points"
     for subset in ("D1", "D3", "D9"):
         model = results / "models" / "synthetic_mls" / subset / "randlanet.safetensors"
