@@ -30,7 +30,9 @@
    share of points given the same label by both (target >= 0.99), beside the share two pcss passes
    with different sampler seeds agree on (what random sampling alone changes), and each process's
    peak resident memory (VmHWM) and its growth over the process before the passes (cloud and
-   network loaded).
+   network loaded). The weights are trained first (``--train-steps``, by pcss's training loop on
+   another street; 0 keeps the seeded, untrained ones): with untrained weights every class is about
+   as likely everywhere, and the random patch order alone changes a few % of the labels.
 
 ``--quick``: 16,384 points, 3 repeats, no memory step, a 200,000-point cloud, one cloud round.
 Exit status 1 when ours is slower than Open3D-ML's (ratio > 1.0) or the whole-cloud targets are
@@ -71,8 +73,10 @@ def log(line: str = "") -> None:
     print(line, flush=True)
 
 
-def synthetic_street(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """xyz (metres), RGB (0-255) and labels of a street-like cloud: ground, two facades, poles."""
+def synthetic_street(n: int, seed: int = 0, coloured: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """xyz (metres), RGB (0-255) and labels of a street-like cloud: ground, two facades, poles.
+    RGB is noise, or with ``coloured`` a colour per class with noise (as a street's asphalt,
+    walls and poles differ); xyz and labels are the same either way."""
     rng = np.random.default_rng(seed)
     kind = rng.choice(4, size=n, p=[0.5, 0.2, 0.2, 0.1])
     x, y = rng.uniform(0, 60, n), rng.uniform(-10, 10, n)
@@ -84,6 +88,9 @@ def synthetic_street(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.
     z[poles] = rng.uniform(0, 6, poles.sum())
     xyz = np.column_stack([x, y, z]).astype(np.float32)
     rgb = (rng.random((n, 3)) * 255).astype(np.float32)
+    if coloured:
+        palette = np.array([[90, 90, 95], [200, 170, 140], [150, 160, 190], [60, 60, 40]], np.float32)
+        rgb = np.clip(palette[kind] + rng.normal(0, 30, (n, 3)), 0, 255).astype(np.float32)
     return xyz, rgb, kind.astype(np.int64)
 
 
@@ -245,9 +252,13 @@ def whole_cloud(args, device) -> int:
         return 2
     with tempfile.TemporaryDirectory(prefix="pcss-cloud-") as tmp:
         weights = Path(tmp) / "open3d_ml.pt"
-        torch.save(reference.state_dict(), weights)          # seeded in main(): torch.manual_seed(0)
+        state = reference.state_dict()                       # seeded in main(): torch.manual_seed(0)
+        if args.train_steps:
+            state = trained_state(args, state, Path(tmp) / "training", device)
+        torch.save(state, weights)
         spec = {"cloud_points": args.cloud_points, "points": args.points, "threads": args.threads,
-                "batch": args.inference_batch, "device": str(device), "weights": str(weights), "tmp": tmp}
+                "batch": args.inference_batch, "device": str(device), "weights": str(weights), "tmp": tmp,
+                "coloured": bool(args.train_steps)}
         runs = {"pcss": [], "open3d-ml": []}
         for r in range(args.cloud_repeat):                    # alternating: a busy machine slows both alike
             for who in runs:
@@ -258,6 +269,47 @@ def whole_cloud(args, device) -> int:
         labels = {who: [np.load(run["labels"]) for run in done] for who, done in runs.items()}
         seed_labels = np.load(other_seed["labels"])
     return _cloud_report(args, runs, labels, seed_labels)
+
+
+def trained_state(args, state: dict, workdir: Path, device) -> dict:
+    """Open3D-ML's state dict of a network that has learned a street, as users' models have: pcss's
+    RandLANet, started from the seeded weights, fitted by pcss's training loop for ``--train-steps``
+    batches of 2 patches like the test pass's, on another synthetic street (seed 3), then written in
+    Open3D-ML's layout. Both streets are coloured by class (``synthetic_street``). With untrained weights every class is about as likely anywhere, so which
+    patches a point fell in decides its label, and two passes of one program disagree on a few %."""
+    from pcss.points.data import TrainingSamples, subsample
+    from pcss.train.config import TrainConfig
+    from pcss.train.loop import fit
+
+    xyz, rgb, labels = synthetic_street(args.train_points, seed=3, coloured=True)
+    cfg = SamplingConfig(num_points=args.points, workers=args.threads)
+    sub = subsample(Cloud(xyz, rgb, labels, ["r", "g", "b"], [str(c) for c in range(CLASSES)]), cfg)
+    # batch norm statistics that follow the data within so few steps (the demo's reason, config.yaml):
+    # with the reference's momentum the running statistics of 40 steps stay near their start, and
+    # the network in eval mode labels every point one class
+    model = RandLANet(IN_CHANNELS, CLASSES, bn_momentum=0.1)
+    model.load_state_dict(from_open3d_ml(state, model))
+    config = TrainConfig(epochs=1, optimizer="adam", lr=0.01, batch_size=2, seed=0, device=str(device),
+                         threads=args.threads)
+    t0 = time.perf_counter()
+    history = fit(model, TrainingSamples(sub, 2 * args.train_steps, cfg, seed=0), None,
+                  loss=torch.nn.CrossEntropyLoss(), config=config, workdir=workdir, n_classes=CLASSES, progress=False)
+    log(f"whole cloud: weights trained by pcss's loop, {args.train_steps} steps of 2 x {args.points:,} points of "
+        f"another street ({args.train_points:,} points, a colour per class): loss {history.epochs[-1]['train_loss']:.3f} "
+        f"({time.perf_counter() - t0:.0f} s)")
+    return to_open3d_ml(model.state_dict(), state)
+
+
+def to_open3d_ml(ours: dict, theirs: dict) -> dict:
+    """``from_open3d_ml``'s inverse: this network's state dict in Open3D-ML's names and shapes."""
+    out = {}
+    for (key, value), (their_key, like) in zip(ours.items(), theirs.items()):
+        if like.dim() == 4:
+            value = (value.T if their_key.startswith("decoder.") else value)[:, :, None, None]
+        if value.shape != like.shape:
+            raise ValueError(f"{key} {tuple(value.shape)} does not fit Open3D-ML's {their_key} {tuple(like.shape)}")
+        out[their_key] = value.contiguous().clone()
+    return out
 
 
 def _cloud_run(spec: dict) -> dict | None:
@@ -273,6 +325,8 @@ def _cloud_report(args, runs: dict, labels: dict, seed_labels: np.ndarray) -> in
     ratio = med["open3d-ml"] / med["pcss"]
     same = float((labels["pcss"][0] == labels["open3d-ml"][0]).mean())
     seeds_same = float((labels["pcss"][0] == seed_labels).mean())
+    truth = synthetic_street(args.cloud_points, seed=1)[2]
+    right = {who: float((done[0] == truth).mean()) for who, done in labels.items()}
     repeatable = all(np.array_equal(labels["pcss"][0], other) for other in labels["pcss"][1:])
     log(f"whole cloud: {args.cloud_points:,} points ({runs['pcss'][0]['subsampled']:,} after pcss's 0.05 m grid, "
         f"{runs['open3d-ml'][0]['subsampled']:,} after Open3D-ML's), patches of "
@@ -287,6 +341,7 @@ def _cloud_report(args, runs: dict, labels: dict, seed_labels: np.ndarray) -> in
     log(f"  Open3D-ML / pcss wall time: {ratio:.2f}x (target >= {CLOUD_SPEEDUP})")
     log(f"  same label: {100 * same:.2f} % of points (target >= {100 * CLOUD_AGREEMENT:.0f} %); two pcss passes "
         f"with sampler seeds 0 and 1: {100 * seeds_same:.2f} %; pcss's runs identical: {'yes' if repeatable else 'NO'}")
+    log(f"  labels equal to the street's truth: pcss {100 * right['pcss']:.2f} %, Open3D-ML {100 * right['open3d-ml']:.2f} %")
     return 0 if ratio >= CLOUD_SPEEDUP and same >= CLOUD_AGREEMENT else 1
 
 
@@ -295,7 +350,9 @@ def cloud_child(spec: dict) -> None:
     torch.set_num_threads(spec["threads"])
     state = torch.load(spec["weights"], weights_only=True)
     run, patches = (_pcss_pass if spec["who"] == "pcss" else _open3d_ml_pass)(spec, state)
-    cloud, warm_up = synthetic_street(spec["cloud_points"], seed=1), synthetic_street(2 * spec["points"], seed=2)
+    coloured = spec["coloured"]
+    cloud = synthetic_street(spec["cloud_points"], seed=1, coloured=coloured)
+    warm_up = synthetic_street(2 * spec["points"], seed=2, coloured=coloured)
     before = _status_mb("VmRSS")
     run(*warm_up)
     patches.clear()
@@ -359,6 +416,9 @@ def main(argv=None) -> int:
     p.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
     p.add_argument("--cloud-points", type=int, default=1_000_000)
     p.add_argument("--cloud-repeat", type=int, default=3)
+    p.add_argument("--train-steps", type=int, default=40,
+                   help="steps of pcss's training before the whole-cloud case (0: its seeded, untrained weights)")
+    p.add_argument("--train-points", type=int, default=400_000)
     p.add_argument("--inference-batch", type=int, default=SamplingConfig().inference_batch)
     p.add_argument("--no-memory", action="store_true")
     p.add_argument("--no-cloud", action="store_true")
@@ -375,6 +435,7 @@ def main(argv=None) -> int:
         return 0
     if args.quick:
         args.points, args.repeat, args.no_memory, args.cloud_points, args.cloud_repeat = 16384, 3, True, 200_000, 1
+        args.train_steps, args.train_points = min(args.train_steps, 20), 200_000
     torch.set_num_threads(args.threads)
     device = torch.device(args.device)
     log(f"torch {torch.__version__}, {os.cpu_count()} CPUs, {args.threads} threads, device {device}, load "
