@@ -24,9 +24,17 @@ if [ ${#need_debian[@]} -gt 0 ]; then
   fi
 fi
 
+# numba compiles the feature kernels once into its cache beside them (half a minute, seconds when
+# cached): here, rather than in the first feature jobs, several of which would compile at once.
+compile_kernels() {
+  .venv/bin/python -c 'from pcss.features.compute import compile_kernels; compile_kernels()' || {
+    echo "setup.sh: compiling the feature kernels failed (see above)" >&2; exit 1; }
+}
+
 stamp=.venv/.environment.lock.sha256
 want=$(sha256sum environment.lock pyproject.toml | sha256sum | cut -c1-64)
 if [ -x .venv/bin/python ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+  compile_kernels
   exit 0
 fi
 echo "setup.sh: creating the environment in .venv from environment.lock (a few minutes the first time)"
@@ -37,3 +45,4 @@ echo "setup.sh: creating the environment in .venv from environment.lock (a few m
 .venv/bin/python -c 'import open3d, torch, laspy, pyarrow, snakemake' || {
   echo "setup.sh: the environment was installed but an import failed (see above)" >&2; exit 1; }
 echo "$want" > "$stamp"
+compile_kernels

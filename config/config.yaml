@@ -3,6 +3,10 @@
 # download and no network. An absent sample's jobs are left out, with one line saying so.
 seed: 42
 datasets_root: resources/datasets
+# One thread per feature job: the demo's tiles take a second or two, most of it the job's start,
+# so two single-threaded jobs at a time keep 2 cores busier than one job on two threads (the
+# tables are the same, bit for bit, whatever the thread count; measured in issue 25).
+threads: {features: 1}
 
 synthetic:
   als: {}      # defaults of pcss.datasets.synthetic.AlsConfig (about 20 points/m²)
@@ -30,7 +34,9 @@ features:
 # Chapter 4's feature ranking, selection and subsets (schema pcss/data/schemas/ranking.schema.yaml):
 # scored on the training split's core points, subset tables written for every split.
 ranking:
-  threads: 2
+  # one thread: a 2-thread job waits for both cores, which the trainings beside it never leave
+  # free at once, so the ranking (and the RandLA-Net trainings after it) would start last
+  threads: 1
   datasets:
     synthetic_mls: {subsets: synthetic_mls, score_on: [train], materialise: [train, test]}
     oakland_sample: {subsets: oakland_sample, score_on: [train], materialise: [train, test]}

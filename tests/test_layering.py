@@ -12,17 +12,19 @@ import pytest
 # One direction: errors/schema -> io -> datasets, features, results -> train -> stages (selection, classic,
 # range, points; none sees another) -> report -> cli/workflow. The report reads result documents only, so it
 # sees no stage. The root `pcss` (for __version__) may be imported by anyone and imports nothing.
-# A new unit has to be placed here deliberately.
+# A new unit has to be placed here deliberately. `lazy` (a package's names imported on first use)
+# imports nothing and sits below everything.
 ANYTHING = "*"
 _LOWER = {"errors", "schema", "io", "datasets", "features", "results", "train"}
 ALLOWED: dict[str, set[str] | str] = {
     "errors": set(),
+    "lazy": set(),
     "schema": {"errors"},
     "io": {"errors", "schema"},
     "datasets": {"errors", "schema", "io"},
-    "features": {"errors", "schema", "io"},
+    "features": {"errors", "schema", "io", "lazy"},
     "results": {"errors", "schema", "io"},
-    "train": {"errors", "schema", "io", "datasets", "features", "results"},
+    "train": {"errors", "schema", "io", "datasets", "features", "results", "lazy"},
     "selection": _LOWER,
     "classic": _LOWER,
     "range": _LOWER,

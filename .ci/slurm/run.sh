@@ -41,5 +41,7 @@ t_start=$(( $(date +%s) - t1 ))
 source "$STATE/env.sh"
 
 t1=$(date +%s)
-timeout -s INT -k 30 1080 .venv/bin/python .ci/slurm/check_slurm_run.py --work "$WORK"
+# Five Snakemake runs of at most SLURM_TIMEOUT each (check_slurm_run.py); together about 10 minutes
+# here, 14 on a slower CI machine: this bound only stops a hung cluster.
+timeout -s INT -k 30 1800 .venv/bin/python .ci/slurm/check_slurm_run.py --work "$WORK"
 t_check=$(( $(date +%s) - t1 ))

@@ -7,6 +7,8 @@ inside the package (``pcss/data/``) and are found with ``importlib.resources``, 
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import re
 from importlib import resources
@@ -25,13 +27,29 @@ def builtin(*parts: str) -> Path:
     return Path(str(resources.files("pcss").joinpath("data", *parts)))
 
 
+# libyaml's parser where PyYAML has it: the workflow reads some 70 YAML files at start-up, in
+# every cluster job again, and the pure-Python parser took most of that time.
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def load_yaml(fh) -> Any:
+    """``yaml.safe_load``, with libyaml's parser where available (same documents, faster)."""
+    return yaml.load(fh, Loader=_SAFE_LOADER)
+
+
 def load_schema(name: str) -> dict:
     """A built-in schema by name: ``config``, ``dataset``, ``classic``, ``ranking``, ``subsets``."""
+    # a copy of the one parse per process: callers may fill defaults into what they get
+    return copy.deepcopy(_parsed_schema(name))
+
+
+@functools.cache
+def _parsed_schema(name: str) -> dict:
     path = builtin("schemas", f"{name}.schema.yaml")
     if not path.is_file():
         raise ConfigError(f"no built-in schema {name!r} (looked for {path})")
     with open(path) as fh:
-        return yaml.safe_load(fh)
+        return load_yaml(fh)
 
 
 def validate_against(schema: dict, document: Any, where: str, *, strict: bool = False) -> None:

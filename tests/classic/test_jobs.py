@@ -9,7 +9,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pcss.classic.jobs import evaluate_cell, importance_cell, train_cell
+from pcss.classic.jobs import evaluate_cell, importance_cell, train_and_evaluate, train_cell
 from pcss.classic.model_io import load_model
 from pcss.report.chapter2 import points_table
 from pcss.results.importance import read_importance, write_importance
@@ -91,6 +91,38 @@ def test_evaluate_cell_metrics_and_aligned_predictions(trained):
     assert (truth[evaluated] >= 0).all()                   # ignored points are never evaluated
     assert np.mean(pred[evaluated] == truth[evaluated]) == pytest.approx(doc["overall_accuracy"])
     assert xy[:, 0].max() > 100                             # both tiles, in tile order
+
+
+def _confusion(doc):
+    return doc["confusion_matrix"], doc["overall_accuracy"], doc["points"]
+
+
+def test_one_job_trains_every_support_and_scores_every_test_as_separate_calls_do(tmp_path):
+    """train_and_evaluate (the workflow's one job per experiment and classifier) writes, per
+    support, the model and info that train_cell writes alone, and per test split the metrics and
+    predictions of evaluate_cell on that model: the same documents, timings aside."""
+    train = _split(tmp_path, "train", 600, 0)
+    tests = {"a": _split(tmp_path, "a", 400, 5), "b": _split(tmp_path, "b", 300, 6, nan_every=5)}
+    options = dict(sample=300, seed=1, feature_names=FEATURES, las_codes=[6, 5, 2],
+                   run={"dataset": "toy", "train_split": "train"})
+    cells = [{"scale": "r1", "model": str(tmp_path / "job.pcssmodel"), "info": str(tmp_path / "job.json"),
+              "tests": [{"split": t, "metrics": str(tmp_path / f"job_{t}.json"),
+                         "predictions": str(tmp_path / f"job_{t}.parquet")} for t in tests]}]
+    docs = train_and_evaluate(cells, train, tests, "rf", {"n_estimators": 10}, NAMES, threads=1, **options)
+    assert [d["run"]["split"] for d in docs] == ["a", "b"]
+
+    alone = train_cell(*train, "r1", "rf", {"n_estimators": 10}, NAMES, model_path=tmp_path / "alone.pcssmodel",
+                       threads=1, **options)
+    job_info = json.loads((tmp_path / "job.json").read_text())
+    for key in ("train_points", "class_counts", "dropped", "feature_columns", "normalisation", "estimator"):
+        assert job_info[key] == alone[key], key
+    for split, doc in zip(tests, docs):
+        ref = evaluate_cell(tmp_path / "alone.pcssmodel", *tests[split], split=split, threads=1,
+                            predictions_path=tmp_path / f"alone_{split}.parquet")
+        assert _confusion(doc) == _confusion(ref) and doc["dropped"] == ref["dropped"]
+        assert read_metrics(tmp_path / f"job_{split}.json") == doc
+        job_pred, alone_pred = (read_predictions(tmp_path / f"{w}_{split}.parquet")[0] for w in ("job", "alone"))
+        assert len(job_pred) > 0 and np.array_equal(job_pred, alone_pred)
 
 
 def test_importance_cell(trained):

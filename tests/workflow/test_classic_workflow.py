@@ -4,9 +4,10 @@ comparison variants beside the default (height above ground; per-cloud scaling).
 - the grid's metrics, models, tables and figures, and the variants' (their ground models, the
   report's settings table);
 - a changed hyper-parameter of one classifier reruns only that classifier's jobs (``snakemake -n``):
-  changing RF's n_estimators schedules RF's train and evaluate jobs (the default's at R1 and
-  R1.5, and the variants' that use RF), the importance jobs (RF is the importance classifier) and
-  the tables and figures that read them; changing LDA's solver the same without importance;
+  changing RF's n_estimators schedules RF's train_evaluate_classic jobs (the default's, which
+  trains at R1 and R1.5, and the variants' that use RF), the importance jobs (RF is the importance classifier) and
+  the report jobs that read them (Autzen's, and Table 2.9's); changing LDA's solver the same
+  without importance;
   nothing of the conversion, features, ground models or the other classifier;
 - ``pcss predict`` with a variant's model gives the workflow's labels on the same points;
 - the validation that chooses the setting the thesis tables show reads the training split
@@ -143,24 +144,21 @@ def test_one_changed_hyper_parameter_reruns_only_its_classifier(grid_run, classi
     jobs = _rerun_after(grid_run, classifier, params)
     by_rule: dict[str, list[dict]] = {}
     for rule, wildcards in jobs:
-        by_rule.setdefault(rule, []).append(wildcards)
-    expected_rules = {"train_classic", "evaluate_classic", "chapter2_table", "chapter2_figure", "all"}
+        # one train_evaluate_classic rule per layout (supports, test splits) of the experiments
+        by_rule.setdefault("train_evaluate_classic" if rule.startswith("train_evaluate_classic") else rule,
+                           []).append(wildcards)
+    # the report: Autzen's job (all its tables and figures) and the one of Table 2.9 (every dataset)
+    expected_rules = {"train_evaluate_classic", "chapter2_report_autzen", "chapter2_report", "all"}
     if importance:   # RF is also the classifier that chooses the setting on the validation block
         expected_rules |= {"importance_classic", "choose_classic"}
     assert set(by_rule) == expected_rules, by_rule
-    # that classifier's jobs, in every experiment that runs it, and no other classifier's
-    for rule in ("train_classic", "evaluate_classic"):
-        assert {w["classifier"] for w in by_rule[rule]} == {classifier}
-        assert sorted((w["experiment"], w["scale"]) for w in by_rule[rule]) == sorted(RUNS[classifier])
+    # that classifier's jobs, one per experiment that runs it (each at all its supports), no other's
+    cells = by_rule["train_evaluate_classic"]
+    assert {w["classifier"] for w in cells} == {classifier}
+    assert sorted(w["experiment"] for w in cells) == sorted({x for x, _ in RUNS[classifier]})
     if importance:
-        assert sorted(w["scale"] for w in by_rule["importance_classic"]) == ["r1", "r1.5"]
-    # the tables that read its metrics (the default's, and the variants' beside them); the
-    # figures: the area's, and the importance figures only when the importance classifier changed
-    tables = {w["stem"] for w in by_rule["chapter2_table"]}
-    assert TABLES <= tables and all("autzen" in t or t == "table_2_9" for t in tables), tables
-    figures = {w["stem"] for w in by_rule["chapter2_figure"]}
-    assert AREA_FIGURES <= figures and all("autzen" in f for f in figures), figures
-    assert bool(figures & IMPORTANCE_FIGURES) == importance, figures
+        # one job for the shown experiment's forests at both supports
+        assert [w["experiment"] for w in by_rule["importance_classic"]] == ["autzen"]
 
 
 @pytest.mark.slow
@@ -202,12 +200,11 @@ def test_the_choice_reads_the_training_split_only_and_the_tables_read_the_choice
     result = _snakemake(tmp_path, CONFIG, "-n", "--forceall")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert _inputs(result, "choose_classic") == [["results/features/autzen/train/r1-1.5/manifest.json"]]
-    tables = [i for i in _inputs(result, "chapter2_table") if "results/choice/autzen.json" in i]
-    # the OA and F1 tables of the test area and Table 2.9; the settings and points tables do not
-    assert len(tables) == 3, tables
-    # the precision / recall / F1 and top-down figures, and the two importance figures
-    figures = [i for i in _inputs(result, "chapter2_figure") if "results/choice/autzen.json" in i]
-    assert len(figures) == 4, figures
+    # the choice is read by Autzen's report job (its OA, F1, precision / recall, top-down and
+    # importance items) and by Table 2.9's; which items follow it is pcss.report.chapter2's
+    # follows_choice, and the captions below say what each shows
+    for rule in ("chapter2_report_autzen", "chapter2_report"):
+        assert any("results/choice/autzen.json" in i for i in _inputs(result, rule)), rule
 
 
 @pytest.mark.slow

@@ -38,7 +38,7 @@ def test_the_demo_plans_its_synthetic_part_and_names_each_absent_sample(alone, e
         assert line.startswith(f"pcss: sample {name} is absent ("), line
         assert str(alone / "resources" / "samples") in line and "`snakemake samples` fetches it" in line
     planned = result.stdout
-    for rule in ("synthetic_scene", "convert", "features", "train_classic", "rank", "chapter2_table"):
+    for rule in ("synthetic_scene", "convert", "features", "train_evaluate_classic", "rank", "chapter2_report"):
         assert rule in planned, (rule, planned)
     jobs = _snakemake(alone, "-n", "--quiet", "all", env=env_alone)   # the job list names no sample's output
     assert jobs.returncode == 0 and not any(s in jobs.stdout for s in ("autzen", "oakland_sample"))

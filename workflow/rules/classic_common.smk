@@ -12,7 +12,7 @@ from pcss.workflow import report_sections
 
 
 # The one plan of the stage, built once here (validate_config checked it at start-up).
-CLASSIC = ClassicPlan(config, "the workflow config")
+CLASSIC = ClassicPlan(config, "the workflow config", check_builds=CHECK_BUILDS)
 CLASSIC_SECTIONS = report_sections(config, "the workflow config")
 CLASSIC_DEFAULTS = [e for e in CLASSIC.experiments.values() if e.setting is None]
 CLASSIC_VARIANTS = [e for e in CLASSIC.experiments.values() if e.setting is not None]
@@ -31,16 +31,56 @@ CLASSIC_TABLES = [s for s, i in CLASSIC_ITEMS.items() if i.kind in TABLE_KINDS]
 CLASSIC_FIGURES = [s for s, i in CLASSIC_ITEMS.items() if i.kind not in TABLE_KINDS]
 CLASSIC_THREADS = config["threads"]["train"]
 CLASSIC_NONE = "(?!x)x"   # a wildcard constraint nothing matches (no experiment in the config)
-CLASSIC_SCALE = "[rkm][0-9.]+"
 CLASSIC_CLASSIFIER = "|".join(CLASSIC_ORDER)
 CLASSIC_TOPDOWN_MAX = int(CLASSIC.report.get("topdown_max_points", 400_000))
-CLASSIC_EXPERIMENT = "|".join(map(re.escape, CLASSIC.experiments)) or CLASSIC_NONE
 
 
 def classic_manifest(experiment, split):
     """The feature manifest an experiment reads for one split."""
     e = CLASSIC.experiments[experiment]
     return FEATURE_MANIFEST.format(dataset=e.dataset, split=split, nbhd=e.neighbourhood)
+
+
+def classic_cells(experiment, classifier, supports=None, tests=None):
+    """The files one train_evaluate_classic job writes, cell by cell: per support the model and
+    its info, and per test split the metrics and predictions. With ``supports`` and ``tests``
+    given, ``experiment`` and ``classifier`` may be wildcards ("{experiment}"): the rule's outputs."""
+    e = CLASSIC.experiments.get(experiment)
+    names = {"experiment": experiment, "classifier": classifier}
+    return [{"scale": s,
+             "model": MODEL.format(scale=s, **names) + ".pcssmodel",
+             "info": MODEL.format(scale=s, **names) + ".json",
+             "tests": [{"split": t, "metrics": METRICS.format(split=t, scale=s, **names),
+                        "predictions": PREDICTIONS.format(split=t, scale=s, **names)}
+                       for t in (tests or e.tests)]}
+            for s in (supports or e.supports)]
+
+
+def classic_cell_outputs(supports, tests):
+    """The output patterns of the train_evaluate_classic rule for experiments of that layout."""
+    cells = classic_cells("{experiment}", "{classifier}", supports, tests)
+    return [f for c in cells for f in (c["model"], c["info"],
+                                       *(x for t in c["tests"] for x in (t["metrics"], t["predictions"])))]
+
+
+# One train_evaluate_classic rule per layout (supports, test splits) of the experiments, as a rule's
+# outputs are fixed patterns, and the layout fixes how many files a job writes. The first
+# layout's rule is train_evaluate_classic; another's is named after its test splits.
+CLASSIC_LAYOUTS = {}
+for _e in CLASSIC.experiments.values():
+    CLASSIC_LAYOUTS.setdefault((tuple(_e.supports), tuple(_e.tests)), []).append(_e.name)
+
+
+# The experiments whose forests' importances are reported, by their supports (importance_classic).
+CLASSIC_IMPORTANCE_LAYOUTS = {}
+for _x in dict.fromkeys(x for x, _ in CLASSIC.importance_cells()):
+    CLASSIC_IMPORTANCE_LAYOUTS.setdefault(tuple(CLASSIC.experiments[_x].supports), []).append(_x)
+
+
+def classic_layout_rule(index, tests):
+    if index == 0:
+        return "train_evaluate_classic"
+    return "train_evaluate_classic_" + "_".join(re.sub(r"\W", "_", t) for t in tests) + f"_{index}"
 
 
 def classic_ground(experiment, split):
@@ -100,3 +140,43 @@ def classic_item_inputs(item):
 
 
 CLASSIC_INPUTS = {stem: classic_item_inputs(item) for stem, item in CLASSIC_ITEMS.items()}
+
+
+# The report's jobs: one per dataset, and None for the items over every dataset (Table 2.9).
+CLASSIC_REPORT_GROUPS = {}
+for _stem, _item in CLASSIC_ITEMS.items():
+    CLASSIC_REPORT_GROUPS.setdefault(_item.dataset, []).append(_stem)
+
+
+def chapter2_outputs(stem):
+    """The files of one table (CSV for the report, Markdown, LaTeX) or figure (PNG, SVG)."""
+    item = CLASSIC_ITEMS[stem]
+    table = item.kind in TABLE_KINDS
+    shown = CLASSIC_INPUTS[stem].get("choices", [])
+    labels = {"table" if table else "figure": stem, "title": item.title,
+              "dataset": item.dataset or "all", "test area": item.area or "all",
+              "thesis": (f"{'Table' if table else 'Figure'} {item.thesis}"
+                         + (" (layout only: a stand-in dataset)" if (item.section or {}).get("demo") else ""))
+              if item.thesis else "none",
+              "setting shown": f"chosen by validation ({', '.join(shown)})" if shown else (item.setting or "default")}
+    if item.kind == "importance":
+        labels["importance"] = item.variant or "impurity"
+    first = report(f"{CHAPTER2}/{stem}.{'csv' if table else 'png'}", caption=f"../report/chapter2_{item.kind}.rst",
+                   category="Chapter 2", subcategory="Tables" if table else "Figures", labels=labels)
+    rest = ("md", "tex") if table else ("svg",)
+    return [first, *(f"{CHAPTER2}/{stem}.{ext}" for ext in rest)]
+
+
+def chapter2_item_params(stem):
+    """What the report script needs of one item: the item, its inputs, where it is written."""
+    return {"item": dataclasses.asdict(CLASSIC_ITEMS[stem]), "inputs": CLASSIC_INPUTS[stem],
+            "prefix": f"{CHAPTER2}/{stem}"}
+
+
+def chapter2_group_inputs(stems):
+    """Every document the items of one report job read, once."""
+    files = []
+    for stem in stems:
+        for value in CLASSIC_INPUTS[stem].values():
+            files.extend([value] if isinstance(value, str) else value)
+    return list(dict.fromkeys(files))

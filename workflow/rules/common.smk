@@ -12,6 +12,26 @@ RUN_SPLITS = run_splits(config)
 RUN_DATASETS = sorted({name for name, _ in RUN_SPLITS})
 SYNTHETIC = {"synthetic_als": "als", "synthetic_mls": "mls", "synthetic_frames": "frames"}
 DATASET_DIRS = config["dataset_dirs"]
+# The plans build every classifier and network once to check their options: in the main process.
+# A cluster job loads this Snakefile again for a config already checked, and skips it (it would
+# import scikit-learn and torch, seconds per job).
+CHECK_BUILDS = not workflow.remote_exec
+# The chains that end in the run's longest jobs go first whenever they are ready, so that the many
+# short jobs fill the cores beside the trainings instead of holding them back to the end of the
+# run: feature ranking -> subsets first (short, but a ranking job takes every core of a small
+# machine, which it would not get once the trainings run), then RandLA-Net, then the range
+# networks (measured on the demo, issue 25: ranking waited 230 s for the range trainings).
+RANKING_PRIORITY = 20
+POINTS_PRIORITY = 15
+RANGE_PRIORITY = 10
+
+
+def chain_priority(dataset):
+    """A dataset's scene, conversion and feature jobs go with the chain they feed (a ranked
+    dataset's, a range one's)."""
+    if dataset in RANKING_PLANS:
+        return RANKING_PRIORITY
+    return RANGE_PRIORITY if dataset in RANGE.experiments else 0
 
 # --- output paths: the wildcards name the parameters that made a file --------------------------
 RAW = "results/raw/{dataset}"

@@ -15,6 +15,7 @@ rule synthetic_scene:
         options=lambda w: config["synthetic"].get(SYNTHETIC[w.dataset]) or {},
         street=config["synthetic"].get("mls") or {},
         seed=config["seed"],
+    priority: lambda w: chain_priority(w.dataset)
     log:
         "logs/synthetic/{dataset}.log",
     threads: 1
@@ -36,6 +37,7 @@ checkpoint convert:
         dataset_dirs=DATASET_DIRS,
         class_map=lambda w: class_map_name(w.dataset),
         chunk_points=config["chunk_points"],
+    priority: lambda w: chain_priority(w.dataset)
     log:
         "logs/convert/{dataset}/{split}.log",
     threads: 1

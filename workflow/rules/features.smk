@@ -11,6 +11,7 @@ rule features:
         FEATURE_TABLE,
     params:
         features=config["feature_names"],
+    priority: lambda w: chain_priority(w.dataset)
     log:
         "logs/features/{dataset}/{split}/{nbhd}/{tile}.log",
     threads: config["threads"]["features"]
@@ -30,6 +31,7 @@ rule feature_set:
         FEATURE_MANIFEST,
     params:
         tiles=lambda w: TILES.format(dataset=w.dataset, split=w.split),
+    priority: lambda w: chain_priority(w.dataset)
     log:
         "logs/features/{dataset}/{split}/{nbhd}/manifest.log",
     localrule: True

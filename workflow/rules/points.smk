@@ -27,6 +27,7 @@ rule train_points:
     params:
         settings=lambda w: POINTS.train_params(w.dataset, w.subset, w.network),
         checkpoints=lambda w: checkpoint_folder(POINTS_CHECKPOINTS.format(**w), POINTS.train_params(w.dataset, w.subset, w.network)),
+    priority: POINTS_PRIORITY
     log:
         "logs/points/train/{dataset}/{subset}/{network}.log",
     threads: POINTS_THREADS

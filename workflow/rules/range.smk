@@ -24,6 +24,7 @@ rule range_images:
     wildcard_constraints:
         dataset=RANGE_DATASET,
         projection="h[0-9]+-w[0-9]+-(angles|sensor)",
+    priority: RANGE_PRIORITY
     log:
         "logs/range/images/{dataset}/{split}/{nbhd}/{projection}.log",
     threads: RANGE_THREADS
@@ -50,6 +51,7 @@ rule train_range:
     params:
         settings=lambda w: RANGE.train_params(w.dataset, w.setting, w.network),
         checkpoints=lambda w: checkpoint_folder(RANGE_CHECKPOINTS.format(**w), RANGE.train_params(w.dataset, w.setting, w.network)),
+    priority: RANGE_PRIORITY
     log:
         "logs/range/train/{dataset}/{setting}/{network}.log",
     threads: RANGE_THREADS

@@ -6,7 +6,7 @@ from pcss.range.plan import RangePlan
 
 
 # The one plan of the stage, built once here (the schema was checked by validate_config).
-RANGE = RangePlan(config, "the workflow config")
+RANGE = RangePlan(config, "the workflow config", check_builds=CHECK_BUILDS)
 RANGE_NONE = "(?!x)x"   # a wildcard constraint nothing matches (no experiment in the config)
 RANGE_DATASET = "|".join(map(re.escape, RANGE.experiments)) or RANGE_NONE
 RANGE_NETWORK = "|".join(map(re.escape, getattr(RANGE, "networks", {}))) or RANGE_NONE

@@ -37,6 +37,7 @@ rule rank:
         ignore_class=lambda w: RANKING_PLANS[w.dataset].subsets.ignore_class,
         max_points=lambda w: RANKING_PLANS[w.dataset].max_points,
         seed=lambda w: RANKING_PLANS[w.dataset].seed,
+    priority: RANKING_PRIORITY
     log:
         "logs/ranking/{dataset}/{nbhd}/rank.log",
     threads: RANKING_THREADS
@@ -61,6 +62,7 @@ checkpoint select_features:
         selection=f"{RANKING}/selection.json",
     wildcard_constraints:
         dataset=RANKING_DATASETS,
+    priority: RANKING_PRIORITY
     log:
         "logs/ranking/{dataset}/{nbhd}/select.log",
     localrule: True
@@ -113,6 +115,7 @@ rule subset:
         dataset=lambda w: w.dataset,
         split=lambda w: w.split,
         neighbourhood=lambda w: RANKING_PLANS[w.dataset].neighbourhood,
+    priority: RANKING_PRIORITY
     log:
         "logs/subsets/{dataset}/{split}/{subset}.log",
     threads: 1

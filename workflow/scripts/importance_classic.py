@@ -1,4 +1,5 @@
-"""Feature importance of one support's forest: impurity, and permutation on the test splits."""
+"""Feature importance of an experiment's forest at each support: impurity, and permutation on the
+pooled test splits (read once for every support)."""
 
 import sys
 from pathlib import Path
@@ -13,9 +14,10 @@ from pcss.results.importance import write_importance  # noqa: E402
 log = to_log(snakemake)  # noqa: F821
 p = snakemake.params  # noqa: F821
 tests = [read_feature_manifest(m) for m in snakemake.input.manifests]  # noqa: F821
-doc = importance_cell(snakemake.input.model, tests, permutation=p.settings["permutation"],  # noqa: F821
-                      n_repeats=p.settings["n_repeats"], sample_size=p.settings["sample_size"],
-                      seed=p.seed, threads=snakemake.threads, splits=p.tests,  # noqa: F821
-                      grounds=list(snakemake.input.grounds) or None)  # noqa: F821
-write_importance(snakemake.output[0], doc)  # noqa: F821
-log.info("%s %s: impurity ranking %s", doc["run"]["dataset"], doc["run"]["variant"], doc["ranked_impurity"])
+for model, out in zip(snakemake.input.models, snakemake.output):  # noqa: F821
+    doc = importance_cell(model, tests, permutation=p.settings["permutation"],
+                          n_repeats=p.settings["n_repeats"], sample_size=p.settings["sample_size"],
+                          seed=p.seed, threads=snakemake.threads, splits=p.tests,  # noqa: F821
+                          grounds=list(snakemake.input.grounds) or None)  # noqa: F821
+    write_importance(out, doc)
+    log.info("%s %s: impurity ranking %s", doc["run"]["dataset"], doc["run"]["variant"], doc["ranked_impurity"])

@@ -10,6 +10,9 @@ these; everything is testable without Snakemake.
   defined features at its support; the metrics document (``pcss.results.metrics``) with train
   and test seconds and the counts dropped (test and train), and the per-point predictions of
   the split's core points (-1 where a point was not evaluated) for the top-down figures;
+- ``train_and_evaluate``: the workflow's one job per (experiment, classifier): ``train_cell``
+  at each support, then ``evaluate_cell`` of that model on every test split, in one process
+  (one interpreter, one import of scikit-learn, the manifests read once);
 - ``importance_cell``: impurity importance of a forest and permutation importance on the pooled
   test splits, as an importance document (``pcss.results.importance``).
 
@@ -177,6 +180,40 @@ def evaluate_cell(model_path, features: Sequence, tiles: Sequence, *, split: str
         log.info("%s: %d of %d labelled test points dropped for undefined features",
                  scale, test.dropped["undefined_features"], labelled)
     return doc
+
+
+def train_and_evaluate(cells: Sequence[Mapping[str, Any]], train: tuple[Sequence, Sequence],
+                       tests: Mapping[str, tuple[Sequence, Sequence]], classifier: str,
+                       params: Mapping[str, Any] | None, class_names: Sequence[str], *,
+                       threads: int = 1, train_ground=None,
+                       test_grounds: Mapping[str, Any] | None = None,
+                       **train_options: Any) -> list[dict[str, Any]]:
+    """Train ``classifier`` at each cell's support and score the model on each cell's tests.
+
+    ``cells``: ``{"scale", "model", "info", "tests": [{"split", "metrics", "predictions"}]}``
+    (the files each writes); ``train`` and ``tests``: (features, tiles) of the training split and
+    of each test split by name; ``train_ground`` / ``test_grounds``: their ground models
+    (``height_above_ground``); ``train_options``: the rest of ``train_cell``'s keywords. Each
+    model is evaluated from its saved file, as ``pcss predict`` would read it. Returns the
+    metrics documents in order.
+    """
+    test_grounds = dict(test_grounds or {})
+    docs = []
+    for n, cell in enumerate(cells, 1):
+        info = train_cell(*train, cell["scale"], classifier, params, class_names, model_path=cell["model"],
+                          info_path=cell["info"], threads=threads, ground=train_ground, **train_options)
+        log.info("%s %s (%d of %d): %d training points (%s), %.2f s; dropped %s", classifier, info["scale"], n,
+                 len(cells), info["train_points"], info["class_counts"], info["train_seconds"], info["dropped"])
+        for test in cell["tests"]:
+            doc = evaluate_cell(cell["model"], *tests[test["split"]], split=test["split"],
+                                metrics_path=test["metrics"], predictions_path=test["predictions"],
+                                threads=threads, ground=test_grounds.get(test["split"]))
+            oa = doc["overall_accuracy"]
+            log.info("%s %s on %s: OA %s on %d points, test %.2f s; dropped %s", classifier, info["scale"],
+                     test["split"], "n/a" if oa is None else f"{100 * oa:.2f}%", doc["points"],
+                     doc["test_seconds"], doc["dropped"])
+            docs.append(doc)
+    return docs
 
 
 def importance_cell(model_path, test_sets: Iterable[tuple[Sequence, Sequence]], *,

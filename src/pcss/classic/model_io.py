@@ -251,7 +251,7 @@ def _not_an_archive(path, head: bytes) -> str:
         return (f"{path}: not a readable model file: a pickle (joblib, as format 1 model files "
                 f"were), not a pcss classic model file of format {FORMAT_VERSION} (a zip archive); "
                 f"it was not unpickled, since unpickling can run any code: retrain the model with "
-                f"this pcss (the workflow's train_classic rule writes {SUFFIX} files)")
+                f"this pcss (the workflow's train_evaluate_classic rules write {SUFFIX} files)")
     what = "a LAS/LAZ file" if head == b"LASF" else f"it starts with {head!r}"
     return f"{path}: not a readable model file: not a pcss classic model file ({what})"
 

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 from pcss.classic.choice import SETTING_LABELS, Choice, plan_choice
-from pcss.classic.classifiers import ORDER, build_classifier
+from pcss.classic.classifiers import ORDER, build_classifier, canonical_name
 from pcss.classic.codes import las_codes
 from pcss.classic.data import CHAPTER2_FEATURES, THESIS_TRAIN_SAMPLE, chapter2_columns, scale_name
 from pcss.classic.normalise import DEFAULT as DEFAULT_NORMALISATION
@@ -111,7 +111,9 @@ def _run_splits(config: Mapping[str, Any], name: str) -> list[str]:
 class ClassicPlan:
     """The Chapter 2 grid of a validated config (``classic`` section, defaults filled)."""
 
-    def __init__(self, config: Mapping[str, Any], where: str = "config"):
+    def __init__(self, config: Mapping[str, Any], where: str = "config", *, check_builds: bool = True):
+        """``check_builds``: build each classifier to check its parameters (and import
+        scikit-learn for it); a cluster job, whose config the main process checked, skips it."""
         section = validated("classic", config["classic"], f"{where} (classic)") \
             if config.get("classic") else {}
         self.where = where
@@ -124,7 +126,10 @@ class ClassicPlan:
         self.classifiers: dict[str, dict] = {}
         for name, params in (section.get("classifiers") or {}).items():
             try:
-                build_classifier(name, params or {})
+                if check_builds:
+                    build_classifier(name, params or {})
+                else:
+                    canonical_name(name)
             except ConfigError as exc:
                 raise ConfigError(f"{where}: classic/classifiers/{name}: {exc}") from None
             self.classifiers[name] = dict(params or {})

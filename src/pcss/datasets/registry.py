@@ -14,6 +14,8 @@ For spinning-LiDAR frames (kind ``scans``) it may also give the sensor's vertica
 
 from __future__ import annotations
 
+import copy
+import functools
 import glob
 import os
 import re
@@ -21,10 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
 
-import yaml
 
 from pcss.errors import ConfigError
-from pcss.schema import builtin, load_schema, validate_against
+from pcss.schema import builtin, load_schema, load_yaml, validate_against
 
 BUILTIN_DATASETS = builtin("datasets")
 
@@ -192,12 +193,21 @@ def load_dataset(name_or_path: str | Path, dirs: SearchPath = None) -> Dataset:
             raise ConfigError(f"unknown dataset {name_or_path!r}: {path} does not exist")
     else:
         path = entry_path(str(name_or_path), dirs)
+    stat = path.stat()
+    doc = copy.deepcopy(_validated_entry(path, stat.st_mtime_ns, stat.st_size))
+    return _build(doc, path)
+
+
+# One parse and validation per entry file and version: the workflow's plans ask for the same
+# entries some 30 times while the Snakefile loads, and every cluster job loads it again.
+@functools.lru_cache(maxsize=256)
+def _validated_entry(path: Path, mtime_ns: int, size: int) -> dict:
     with open(path) as fh:
-        doc = yaml.safe_load(fh)
+        doc = load_yaml(fh)
     validate_against(load_schema("dataset"), doc, str(path))
     if doc["name"] != path.stem:
         raise ConfigError(f"{path}: name {doc['name']!r} differs from the file name")
-    return _build(doc, path)
+    return doc
 
 
 def check_inside(relative: str, where: str) -> None:

@@ -9,9 +9,15 @@ thesis's printed formulas differ); ``neighbourhoods`` the three neighbourhood ki
 a tile's core points with their feature columns and class, for every consumer.
 """
 
-from pcss.features.compute import column_names, compute_features, feature_table
-from pcss.features.neighbourhoods import Neighbourhood
-from pcss.features.registry import FEATURES, GEOMETRIC, RANGE_IMAGE
+from pcss.lazy import lazy_names
+
+# Each name's module, imported on first use (PEP 562): ``pcss.features.columns`` or ``.sets``
+# (every classic and report job, the Snakefile) need neither numba nor the kernels.
+_HOMES = {"column_names": "compute", "compute_features": "compute", "feature_table": "compute",
+          "Neighbourhood": "neighbourhoods", "FEATURES": "registry", "GEOMETRIC": "registry",
+          "RANGE_IMAGE": "registry"}
+__getattr__, __dir__ = lazy_names(__name__, globals(), _HOMES)
+
 
 __all__ = ["FEATURES", "GEOMETRIC", "RANGE_IMAGE", "Neighbourhood", "column_names",
            "compute_features", "feature_table"]

@@ -373,3 +373,14 @@ def feature_table(table: pa.Table, spec: Neighbourhood | str, features=None,
             "source": {k: meta.get(k) for k in ("dataset", "source", "unit", "offset", "crs")},
             "source_points": table.num_rows, "sensor_origin": list(map(float, sensor_origin))}
     return canonical.with_metadata(out, info)
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel a feature table uses, on a tiny cloud:
+    setup.sh calls it, so that the first ``pcss features`` or workflow job does not spend its
+    first half minute compiling (several jobs at once would each compile the same kernels)."""
+    rng = np.random.default_rng(0)
+    xyz = rng.random((3000, 3)) * [20.0, 20.0, 5.0]
+    names = [*registry.GEOMETRIC, *registry.RANGE_IMAGE]
+    for spec in ("r0.5-1", "k10-d0.5", "m10-d0.5"):
+        compute_features(xyz, spec, names, intensity=rng.random(len(xyz)).astype(np.float32), threads=1)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from pcss.errors import ConfigError
-from pcss.points.data import SamplingConfig
+from pcss.points.sampling_config import SamplingConfig
 from pcss.schema import fill_defaults, load_schema, validated
 from pcss.train import TrainConfig
 

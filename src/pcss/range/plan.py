@@ -26,15 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-import torch
-
 from pcss.datasets.registry import load_dataset
 from pcss.errors import ConfigError
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.range.bands import BAND_SETS, BANDS
-from pcss.range.networks import NETWORKS, build_network
 from pcss.schema import fill_defaults, load_schema, validated
-from pcss.train import TrainConfig
+from pcss.train.config import TrainConfig
 
 NETWORK_LABELS = {"unet": "U-Net", "segnet": "SegNet", "segunet3d": "SegUNet3D",
                   "squeezesegv2": "SqueezeSegV2", "pointseg": "PointSeg", "salsanext": "SalsaNext"}
@@ -102,7 +99,10 @@ class RangeExperiment:
 class RangePlan:
     """The ``range`` section of a run config, checked against the rest of it."""
 
-    def __init__(self, config: Mapping[str, Any], where: str = "config"):
+    def __init__(self, config: Mapping[str, Any], where: str = "config", *, check_builds: bool = True):
+        """``check_builds``: build each network on the meta device to check its options (and
+        import torch for it); a cluster job, whose config the main process checked, skips it."""
+        self.check_builds = check_builds
         section = validated("range", config.get("range") or {"experiments": {}}, f"{where} (range)") \
             if config.get("range") else None
         self.where = where
@@ -123,6 +123,19 @@ class RangePlan:
 
     def _networks(self, networks: Mapping[str, Any]) -> dict[str, dict]:
         entries = {name: dict(opts or {}) for name, opts in networks.items()}
+        if self.check_builds:
+            self._check_networks(entries)
+        labels = [_label(name, opts) for name, opts in entries.items()]
+        shared = sorted({label for label in labels if labels.count(label) > 1})
+        if shared:
+            raise self._err("networks", f"entries share the table label(s) {shared}: give each its own `label`")
+        return entries
+
+    def _check_networks(self, entries: Mapping[str, dict]) -> None:
+        import torch   # lazily: the checks are the one part of the plan that needs it
+
+        from pcss.range.networks import NETWORKS, build_network
+
         for name, opts in entries.items():
             network = opts.get("network", name)
             if network not in NETWORKS:
@@ -135,11 +148,6 @@ class RangePlan:
                     build_network(network, 4, 2, **architecture(opts))
             except ValueError as exc:
                 raise self._err(f"networks/{name}", str(exc)) from None
-        labels = [_label(name, opts) for name, opts in entries.items()]
-        shared = sorted({label for label in labels if labels.count(label) > 1})
-        if shared:
-            raise self._err("networks", f"entries share the table label(s) {shared}: give each its own `label`")
-        return entries
 
     def _train_config(self, training: Mapping[str, Any]) -> TrainConfig:
         if "batch_size" in training:
@@ -271,6 +279,8 @@ class RangePlan:
     def loss_of(self, network: str) -> dict[str, str]:
         """The loss and class weight formula a network trains with: its options', else its
         reference's (the network class's), else the section's formula."""
+        from pcss.range.networks import NETWORKS   # the range jobs' own import (torch)
+
         opts, cls = self.networks[network], NETWORKS[self.architecture_of(network)]
         return {"loss": opts.get("loss", cls.loss),
                 "class_weights": opts.get("class_weights") or cls.class_weights or self.section["class_weights"]}

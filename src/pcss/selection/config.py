@@ -16,7 +16,7 @@ import yaml
 from pcss.datasets.registry import check_name
 from pcss.errors import ConfigError
 from pcss.features.columns import column, scale_of
-from pcss.schema import builtin, load_schema, validate_against
+from pcss.schema import builtin, load_schema, load_yaml, validate_against
 
 BUILTIN_SUBSETS = builtin("subsets")
 
@@ -74,7 +74,7 @@ def load_subsets_config(path: str | Path) -> SubsetsConfig:
         path = BUILTIN_SUBSETS / f"{path}.yaml"
     try:
         with open(path) as fh:
-            document = yaml.safe_load(fh)
+            document = load_yaml(fh)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read subsets config ({exc})") from exc
     except yaml.YAMLError as exc:

@@ -9,11 +9,19 @@
 - ``holdout`` splits training data for validation; ``predict_logits`` runs a trained model.
 """
 
-from pcss.train.config import TrainConfig
-from pcss.train.device import pick_device
-from pcss.train.losses import LOSSES, FocalLoss, LovaszSoftmax, WeightedCrossEntropy, build_loss, class_weights
-from pcss.train.loop import History, derive_seed, fit, holdout, predict_logits
-from pcss.train.model_files import ModelFileError, load_weights, save_weights
+from pcss.lazy import lazy_names
+
+# Each name's module, imported on first use (PEP 562): the workflow's plans read TrainConfig
+# while the Snakefile loads, in every cluster job again, and need no torch for it.
+_HOMES = {
+    "TrainConfig": "config", "pick_device": "device",
+    "LOSSES": "losses", "FocalLoss": "losses", "LovaszSoftmax": "losses",
+    "WeightedCrossEntropy": "losses", "build_loss": "losses", "class_weights": "losses",
+    "History": "loop", "derive_seed": "loop", "fit": "loop", "holdout": "loop", "predict_logits": "loop",
+    "ModelFileError": "model_files", "load_weights": "model_files", "save_weights": "model_files",
+}
+__getattr__, __dir__ = lazy_names(__name__, globals(), _HOMES)
+
 
 __all__ = [
     "TrainConfig", "fit", "History", "pick_device", "class_weights", "WeightedCrossEntropy",
