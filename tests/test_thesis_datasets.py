@@ -244,16 +244,17 @@ def test_thesis_config_dry_run_lists_the_full_dag_without_data_or_network(tmp_pa
     # Chapter 2: one job per (experiment, classifier) trains at its five supports and scores on
     # its test areas (18 experiments x 8 classifiers), in one rule per layout of supports and test
     # areas: 144 jobs where one per model and one per evaluation made 672 + 912 (issue 25)
-    chapter2 = re.findall(r"^(train_evaluate_classic\w*|train_classic|evaluate_classic)\s+(\d+)$", result.stdout, re.M)
-    assert {rule.startswith("train_evaluate_classic") for rule, _ in chapter2} == {True}
-    assert sum(int(n) for _, n in chapter2) == 144
+    # (dict: Snakemake prints its job table twice)
+    chapter2 = dict(re.findall(r"^(train_evaluate_classic\w*|train_classic|evaluate_classic)\s+(\d+)$", result.stdout, re.M))
+    assert {rule.startswith("train_evaluate_classic") for rule in chapter2} == {True}
+    assert sum(map(int, chapter2.values())) == 144, chapter2
     # the importances: one job per shown experiment over its supports (18, were 84); the report:
     # one job per dataset and one for Table 2.9 (4, were 71 tables and figures)
-    importance = re.findall(r"^(importance_classic\w*)\s+(\d+)$", result.stdout, re.M)
-    assert sum(int(n) for _, n in importance) == 18, importance
-    report = re.findall(r"^(chapter2_\w+)\s+(\d+)$", result.stdout, re.M)
-    assert sorted(rule for rule, _ in report) == ["chapter2_report", "chapter2_report_dublin_city",
-                                                   "chapter2_report_oakland", "chapter2_report_vaihingen"], report
+    importance = dict(re.findall(r"^(importance_classic\w*)\s+(\d+)$", result.stdout, re.M))
+    assert sum(map(int, importance.values())) == 18, importance
+    report = dict(re.findall(r"^(chapter2_\w+)\s+(\d+)$", result.stdout, re.M))
+    assert sorted(report) == ["chapter2_report", "chapter2_report_dublin_city",
+                              "chapter2_report_oakland", "chapter2_report_vaihingen"], report
     total = re.findall(r"^total\s+(\d+)$", result.stdout, re.M)
     assert total and int(total[0]) == 575, total     # 2,148 before issue 25
     assert not (tmp_path / "resources").exists()

@@ -8,22 +8,20 @@ Scorers, each ``f(features, classes, *, columns=None, ignore_class=None, ...) ->
 lists, and ``materialise_subset`` writes a subset's per-point input table.
 """
 
-from pcss.lazy import lazy_names
-
-# Each name imported from its module on first use: a subset job needs neither the scorers nor scipy.
-_HOMES = {
-    "CHAPTER4_FEATURES": "config", "CHAPTER4_NEIGHBOURHOOD": "config", "Prepared": "data",
-    "ResolvedSubset": "subsets", "SCORERS": "scorers", "Scores": "data", "Selection": "select",
-    "SubsetsConfig": "config", "chi2_of_table": "chi2", "chi_squared": "chi2",
-    "discretise": "discretise", "info_gain": "info_gain", "information_gain_of_table": "info_gain",
-    "load_subsets_config": "config", "materialise_subset": "files", "mdl_codes": "discretise",
-    "prepare": "data", "rank": "subsets", "read_scores_json": "files",
-    "read_scoring_inputs": "files", "relieff": "relieff", "resolve_subset": "subsets",
-    "resolve_subsets": "subsets", "rf_importance": "forest", "score": "scorers", "select": "select",
-    "select_features": "subsets", "subset_table": "files", "subsets_config_from_dict": "config",
-    "thesis_differences": "subsets", "write_scores_json": "files", "write_subsets_json": "files",
-}
-__getattr__, __dir__ = lazy_names(__name__, globals(), _HOMES)
+from pcss.selection.chi2 import chi2_of_table, chi_squared
+from pcss.selection.config import (CHAPTER4_FEATURES, CHAPTER4_NEIGHBOURHOOD, SubsetsConfig,
+                                   load_subsets_config, subsets_config_from_dict)
+from pcss.selection.data import Prepared, Scores, prepare
+from pcss.selection.discretise import discretise, mdl_codes
+from pcss.selection.files import (materialise_subset, read_scores_json, read_scoring_inputs,
+                                  subset_table, write_scores_json, write_subsets_json)
+from pcss.selection.forest import rf_importance
+from pcss.selection.info_gain import info_gain, information_gain_of_table
+from pcss.selection.relieff import relieff
+from pcss.selection.scorers import SCORERS, score
+from pcss.selection.select import Selection, select
+from pcss.selection.subsets import (ResolvedSubset, rank, resolve_subset, resolve_subsets,
+                                    select_features, thesis_differences)
 
 __all__ = [
     "CHAPTER4_FEATURES", "CHAPTER4_NEIGHBOURHOOD", "SCORERS", "Prepared", "ResolvedSubset", "Scores",
