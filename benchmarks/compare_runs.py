@@ -58,16 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("before", type=Path)
     ap.add_argument("after", type=Path)
     args = ap.parse_args(argv)
-    ref, got = check.tree(args.before / "results"), check.tree(args.after / "results")
-    differ = sorted(p for p in set(ref) | set(got) if ref.get(p, (0, None))[1] != got.get(p, (0, None))[1])
-    only, timing, real = [], [], []
-    for p in differ:
-        if p not in got or p not in ref:
-            only.append(f"{p} (only {'before' if p in ref else 'after'})")
-            continue
-        a, b = normalised(args.before / "results" / p), normalised(args.after / "results" / p)
-        (timing if a is not None and a == b else real).append(p)
-    print(f"{len(ref)} files before, {len(got)} after; {len(ref) - len(differ)} byte-identical, "
+    ref, differ, one_side, timing, real = check.classify(args.before / "results", args.after / "results", normalised)
+    only = [f"{p} (only {'before' if p in ref else 'after'})" for p in one_side]
+    print(f"{len(ref)} files before, {len(ref) - len(differ)} byte-identical, "
           f"{len(timing)} equal but for timings, {len(real)} differ in content, {len(only)} in one run only")
     kinds: dict[str, int] = {}
     for p in timing:

@@ -282,20 +282,27 @@ def normalised(path: Path):
     return None
 
 
+def classify(first: Path, second: Path, normalise=None) -> tuple[dict, list[str], list[str], list[str], list[str]]:
+    """Two results/ folders file by file: (the first's tree, the files whose bytes differ, those
+    in one folder only, those equal once ``normalise`` (default ``normalised``) drops timings,
+    those that differ in content)."""
+    normalise = normalise or normalised
+    ref, got = tree(first), tree(second)
+    differ = sorted(p for p in set(ref) | set(got) if ref.get(p, (0, None))[1] != got.get(p, (0, None))[1])
+    only = [p for p in differ if p not in got or p not in ref]
+    both = [p for p in differ if p in got and p in ref]
+    equal = {p for p in both if (a := normalise(first / p)) is not None and a == normalise(second / p)}
+    return ref, differ, only, [p for p in both if p in equal], [p for p in both if p not in equal]
+
+
 def compare(local: Path, slurm: Path) -> None:
     """Every file under results/ byte for byte; where bytes differ, JSON and SVG files are
     compared again without wall-clock times and matplotlib's random ids, and named."""
-    ref, got = tree(local / "results"), tree(slurm / "results")
-    differ = sorted(p for p in set(ref) | set(got) if ref.get(p, (0, None))[1] != got.get(p, (0, None))[1])
-    only, timing, real = [], [], []
-    for p in differ:
-        if p not in got or p not in ref:
-            only.append(f"{p} (only in the {'local' if p in ref else 'SLURM'} run)")
-            continue
-        a, b = normalised(local / "results" / p), normalised(slurm / "results" / p)
-        if a is not None and a == b:
-            timing.append(p)
-        elif p.endswith(".json"):
+    ref, differ, one_side, timing, content = classify(local / "results", slurm / "results")
+    only = [f"{p} (only in the {'local' if p in ref else 'SLURM'} run)" for p in one_side]
+    real = []
+    for p in content:
+        if p.endswith(".json"):
             keys = sorted(json_diff(json.loads((local / "results" / p).read_text()),
                                     json.loads((slurm / "results" / p).read_text())))
             real.append(f"{p} (JSON {keys[:6]})")

@@ -17,7 +17,7 @@ train_and_evaluate(
     p.cells, read_feature_manifest(i.manifest),
     {split: read_feature_manifest(m) for split, m in zip(p.tests, i.tests)},
     w.classifier, p.classifier_params, classes["names"], threads=snakemake.threads,  # noqa: F821
-    train_ground=(i.ground or [None])[0], test_grounds=dict(zip(p.tests, i.test_grounds)) if i.test_grounds else {},
+    train_ground=(i.ground or [None])[0], test_grounds=dict(zip(p.tests, i.test_grounds)),
     sample=data["sample"], seed=data["seed"], feature_names=data["feature_names"],
     neighbourhood=data["neighbourhood"], las_codes=classes["las_codes"], ignore=classes["ignore"],
     normalisation=data["normalisation"], ground_settings=data["ground"],
