@@ -1,7 +1,7 @@
 """Speed and memory of pcss.features against jakteristics and pgeof, measured in one run.
 
     .venv/bin/python benchmarks/features_speed.py [--quick] [--threads 2] [--repeat 3]
-        [--only als,mls,memory,e2e] [--no-reference]
+        [--only als,mls,mls-radius,mls-knn,memory,e2e] [--no-reference]
 
 Cases (the same points and the same features: jakteristics' nine eigen features, which cover
 pgeof's eight selected ones; pcss's time for its whole geometric set, 14 features with
@@ -218,12 +218,21 @@ def case_als(args, results):
 
 
 def case_mls(args, results):
+    case_mls_radius(args, results)
+    case_mls_knn(args, results)
+
+
+def case_mls_radius(args, results):
     xyz = mls_street(args.scale * 1_000_000)
     print(f"(b) mobile: synthetic street, {len(xyz):,} points, radii 0.5 and 1 m")
     compare(args, results, "mobile r0.5-1", xyz, "r0.5-1", {
         "jakteristics": lambda: run_jakteristics(xyz, (0.5, 1.0), args.threads, args.repeat),
         "pgeof": lambda: run_pgeof(xyz, (0.5, 1.0), args.repeat),
     }, {"jakteristics": 4})
+
+
+def case_mls_knn(args, results):
+    xyz = mls_street(args.scale * 1_000_000)
     print(f"(b) mobile: kNN k=100 within 0.5 m, {len(xyz):,} points")
     compare(args, results, "mobile k100-d0.5", xyz, "k100-d0.5", {
         "jakteristics": lambda: run_jakteristics(xyz, (0.5,), args.threads, args.repeat,
@@ -376,7 +385,7 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3,
                     help="timed runs per contender, after one warm-up (median taken)")
-    ap.add_argument("--only", default="als,mls,memory", help="comma list of als, mls, memory, e2e")
+    ap.add_argument("--only", default="als,mls,memory", help="comma list of als, mls (= mls-radius and mls-knn), memory, e2e")
     ap.add_argument("--no-reference", dest="reference", action="store_false")
     ap.add_argument("--memory-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -389,7 +398,8 @@ def main(argv=None) -> int:
           f"every contender: 1 warm-up, median of {args.repeat} runs, "
           f"load average at start {os.getloadavg()[0]:.2f}")
     results = []
-    cases = {"als": case_als, "mls": case_mls, "memory": case_memory, "e2e": case_e2e}
+    cases = {"als": case_als, "mls": case_mls, "mls-radius": case_mls_radius,
+             "mls-knn": case_mls_knn, "memory": case_memory, "e2e": case_e2e}
     for name in args.only.split(","):
         cases[name.strip()](args, results)
     missed = [r for r in results if not r[3]]

@@ -1,11 +1,11 @@
-"""Incomplete per-tile outputs after the ``convert`` checkpoint, in a copy of the workflow on a
-tiny synthetic split (two tiles, feature spec r1).
+"""Incomplete feature outputs after the ``convert`` checkpoint, in a copy of the workflow on a
+tiny synthetic split (two tiles, feature spec r1, one feature job and part folder per tile).
 
 What Snakemake (9.27) does, shown here:
 
 - It looks at its incomplete markers (``.snakemake/incomplete/<urlsafe-base64 of the output
   path>``) once, for the jobs of the DAG it first builds (``DAG.check_incomplete`` in
-  ``DAG.init``). The per-tile feature jobs are not in that DAG: they are added when the
+  ``DAG.init``). The feature jobs are not in that DAG: they are added when the
   checkpoint's output is found (``update_checkpoint_dependencies``), and nothing checks their
   markers. So a marker planted for a feature table gives "Nothing to be done", and the marker
   stays; the same marker for an output made before the checkpoint (the synthetic scene) has
@@ -43,10 +43,11 @@ import yaml
 REPO_ROOT = Path(__file__).resolve().parents[2]
 CONFIG = {"seed": 1, "synthetic": {"als": {"length": 200, "width": 50, "density": 2}},
           "datasets": {"synthetic_als": {}}, "features": {"synthetic_als": ["r1"]},
-          "threads": {"features": 1}}
+          "threads": {"features": 1}, "feature_job_points": 1}   # a feature job (a part folder) per tile
 FEATURES = "results/features/synthetic_als/train/r1"
 TARGET = f"{FEATURES}/manifest.json"
 TILES = ("0_0", "1_0")
+PARTS = {"0_0": "part0", "1_0": "part1"}
 
 pytestmark = pytest.mark.slow
 
@@ -86,7 +87,12 @@ def _plant(work: Path, output: str) -> Path:
 
 
 def _table(tile: str) -> str:
-    return f"{FEATURES}/{tile}.parquet"
+    return f"{FEATURES}/{PARTS[tile]}/{tile}.parquet"
+
+
+def _part(tile: str) -> str:
+    """The output of the tile's feature job: the folder that holds its table."""
+    return f"{FEATURES}/{PARTS[tile]}"
 
 
 def _jobs(result: subprocess.CompletedProcess, rule: str) -> int:
@@ -104,7 +110,7 @@ def work(tmp_path_factory) -> Path:
 
 
 def test_a_marker_for_a_job_after_the_checkpoint_is_not_looked_at(work):
-    marker = _plant(work, _table("1_0"))
+    marker = _plant(work, _part("1_0"))
     result = _snakemake(work, "-n")
     assert result.returncode == 0, result.stderr[-3000:]
     assert "Nothing to be done" in result.stdout + result.stderr
@@ -149,12 +155,12 @@ def _wait_gone(pids: list[int], timeout: float = 60.0) -> None:
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc to find the job's process")
 def test_sigkill_of_snakemake_during_a_feature_job_leaves_a_complete_table_taken_as_done(work):
     for t in TILES:
-        (work / _table(t)).unlink()
+        shutil.rmtree(work / _part(t))
     (work / TARGET).unlink()
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(_command(cores=1), cwd=work, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    markers = {t: _marker(work, _table(t)) for t in TILES}
+    markers = {t: _marker(work, _part(t)) for t in TILES}
     deadline = time.monotonic() + 120
     running, jobs = [], []
     while time.monotonic() < deadline and proc.poll() is None:
@@ -183,17 +189,25 @@ def test_sigkill_of_snakemake_during_a_feature_job_leaves_a_complete_table_taken
 def test_a_table_computed_for_another_tile_stops_the_run_at_the_manifest(work):
     stale, other = work / _table("0_0"), work / _table("1_0")
     before = {p: p.read_bytes() for p in (other, *(work / "results" / "tiles").rglob("*.parquet"))}
-    shutil.copyfile(other, stale)                 # 0_0's table is now 1_0's (newer than the manifest)
+    # 0_0's part folder written anew, holding 1_0's table under 0_0's name (newer than the
+    # manifest; a table replaced inside the folder leaves the folder's time as it was, and the
+    # readers downstream refuse it when they read it)
+    fresh = stale.parent.with_name("fresh")
+    fresh.mkdir()
+    shutil.copyfile(other, fresh / stale.name)
+    shutil.rmtree(stale.parent)
+    fresh.rename(stale.parent)
     result = _snakemake(work)
     assert result.returncode != 0
     log = result.stdout + result.stderr
-    assert (f"{FEATURES}/0_0.parquet: feature table of tile results/tiles/synthetic_als/train/0_0.parquet: "
-            "it was computed for tile 1_0.parquet, not 0_0.parquet; delete the feature table and rerun") in log
+    assert (f"{_table('0_0')}: feature table of tile results/tiles/synthetic_als/train/0_0.parquet: "
+            "it was computed for tile 1_0.parquet, not 0_0.parquet; delete the feature table and rerun "
+            "(in the workflow, delete the part folder that holds it") in log
     assert _jobs(result, "features") == 0 and _jobs(result, "feature_set") == 1
     assert {p: p.read_bytes() for p in before} == before          # nothing else lost
     assert stale.is_file()
 
-    stale.unlink()                                # what the message says to do
+    shutil.rmtree(stale.parent)                   # what the message says to do
     result = _snakemake(work)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-6000:]
     assert _jobs(result, "features") == 1 and (work / TARGET).is_file()

@@ -3,7 +3,7 @@
 import os
 
 from pcss.workflow import checkpoint_folder, run_splits
-from pcss.io.tiles import tile_paths
+from pcss.io.tiles import tile_parts
 import pcss.datasets.download as acquisition
 from pcss.datasets.registry import load_dataset
 from pcss.datasets.samples import missing_files
@@ -39,7 +39,7 @@ TILES = "results/tiles/{dataset}/{split}"
 TILE = f"{TILES}/{{tile}}.parquet"
 SUMMARY = "results/summary/points_per_class"
 FEATURES = "results/features/{dataset}/{split}/{nbhd}"
-FEATURE_TABLE = f"{FEATURES}/{{tile}}.parquet"
+FEATURE_PART = f"{FEATURES}/part{{part}}"   # a folder of feature tables, <tile>.parquet each
 FEATURE_MANIFEST = f"{FEATURES}/manifest.json"
 # Chapter 2
 GROUND = "results/ground/{dataset}/{split}.npz"               # a split's ground model
@@ -125,8 +125,24 @@ def class_map_name(name):
     return config["datasets"][name].get("class_map")
 
 
-def feature_tiles(wildcards):
-    """The feature tables of every tile of a split (known once its conversion has run)."""
-    tiles_dir = checkpoints.convert.get(dataset=wildcards.dataset, split=wildcards.split).output[0]
-    return [FEATURE_TABLE.format(dataset=wildcards.dataset, split=wildcards.split,
-                                 nbhd=wildcards.nbhd, tile=p.stem) for p in tile_paths(tiles_dir)]
+def split_tile_parts(dataset, split):
+    """A split's tiles in feature jobs (``pcss.io.tiles.tile_parts``; known once its conversion
+    has run): the tile ids of part 0, 1, ..."""
+    tiles_dir = checkpoints.convert.get(dataset=dataset, split=split).output[0]
+    return tile_parts(tiles_dir, config["feature_job_points"])
+
+
+def feature_parts(dataset, split, nbhd):
+    """The folders of feature tables of every tile of a split for one spec."""
+    return [FEATURE_PART.format(dataset=dataset, split=split, nbhd=nbhd, part=i)
+            for i in range(len(split_tile_parts(dataset, split)))]
+
+
+def part_tiles(wildcards):
+    """The tile ids of one feature job (part ``wildcards.part`` of its split)."""
+    parts = split_tile_parts(wildcards.dataset, wildcards.split)
+    index = int(wildcards.part)
+    if index >= len(parts):
+        raise ValueError(f"{FEATURE_PART.format(**wildcards)}: the split has {len(parts)} "
+                            f"feature part(s) of at least {config['feature_job_points']} points")
+    return parts[index]

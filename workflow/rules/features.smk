@@ -1,19 +1,22 @@
-# Cloud tiles → feature tables: one job per (tile, neighbourhood spec); a manifest per split and spec.
+# Cloud tiles → feature tables: one job per (group of tiles, neighbourhood spec), the groups of at
+# least feature_job_points points (pcss.io.tiles.tile_parts); a manifest per split and spec.
 wildcard_constraints:
     tile="[A-Za-z0-9_-]+",
     nbhd="[rkmd0-9.-]+",
+    part="[0-9]+",
 
 
 rule features:
     input:
-        tile=TILE,
+        tiles=lambda w: [TILE.format(dataset=w.dataset, split=w.split, tile=t) for t in part_tiles(w)],
     output:
-        FEATURE_TABLE,
+        directory(FEATURE_PART),
     params:
         features=config["feature_names"],
+        tiles=part_tiles,   # a regrouped split reruns its parts
     priority: lambda w: chain_priority(w.dataset)
     log:
-        "logs/features/{dataset}/{split}/{nbhd}/{tile}.log",
+        "logs/features/{dataset}/{split}/{nbhd}/part{part}.log",
     threads: config["threads"]["features"]
     resources:
         mem_mb=mem_mb_for(1000, per_gb=40960),
@@ -26,7 +29,7 @@ rule features:
 
 rule feature_set:
     input:
-        feature_tiles,
+        lambda w: feature_parts(w.dataset, w.split, w.nbhd),
     output:
         FEATURE_MANIFEST,
     params:

@@ -20,12 +20,11 @@ def scorer_settings(name):
 
 
 def split_feature_data(name, split, nbhd):
-    """A split's feature manifest, tile folder and feature tables (so the job's input size,
-    which sizes its memory and run time, counts the data it reads)."""
+    """A split's feature manifest, tile folder and folders of feature tables (so the job's
+    input size, which sizes its memory and run time, counts the data it reads)."""
     tiles_dir = checkpoints.convert.get(dataset=name, split=split).output[0]
     return [FEATURE_MANIFEST.format(dataset=name, split=split, nbhd=nbhd), tiles_dir,
-            *(FEATURE_TABLE.format(dataset=name, split=split, nbhd=nbhd, tile=p.stem)
-              for p in tile_paths(tiles_dir))]
+            *feature_parts(name, split, nbhd)]
 
 
 def rank_inputs(wildcards):

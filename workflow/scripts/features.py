@@ -1,6 +1,7 @@
-"""Feature table of one tile for one neighbourhood spec (core points computed, buffer as neighbours).
+"""Feature tables of one group of tiles for one neighbourhood spec (core points computed, buffer
+as neighbours): a folder of <tile>.parquet that appears only once all of them are written.
 
-The table carries its completeness record (the tile, the spec, the features: pcss.features.sets),
+Each table carries its completeness record (the tile, the spec, the features: pcss.features.sets),
 written in the same atomic write as the data; the manifest and every reader check it.
 """
 
@@ -12,16 +13,16 @@ from _log import to_log  # noqa: E402
 
 from tqdm import tqdm  # noqa: E402
 
-from pcss.features.tiles import core_mask, tile_feature_table  # noqa: E402
-from pcss.io.parquet import read_parquet, write_feature_parquet  # noqa: E402
+from pcss.features.tiles import write_feature_part  # noqa: E402
+from pcss.io.tiles import core_points  # noqa: E402
 
 log = to_log(snakemake)  # noqa: F821
-tile = read_parquet(snakemake.input.tile)  # noqa: F821
+tiles = list(snakemake.input.tiles)  # noqa: F821
+core = sum(core_points(t) for t in tiles)
 nbhd = snakemake.wildcards.nbhd  # noqa: F821
-with tqdm(total=int(core_mask(tile).sum()), desc=f"features {nbhd}", unit=" points",
+with tqdm(total=core, desc=f"features {nbhd}, {len(tiles)} tile(s)", unit=" points",
           mininterval=5) as bar:
-    table = tile_feature_table(tile, nbhd, snakemake.params.features,  # noqa: F821
-                               threads=snakemake.threads, progress=bar.update,  # noqa: F821
-                               tile_file=snakemake.input.tile)  # noqa: F821
-write_feature_parquet(table, snakemake.output[0])  # noqa: F821
-log.info("%s: %d rows, %d columns", snakemake.output[0], table.num_rows, table.num_columns)  # noqa: F821
+    write_feature_part(tiles, snakemake.output[0], nbhd, snakemake.params.features,  # noqa: F821
+                       threads=snakemake.threads, progress=bar.update,  # noqa: F821
+                       on_table=lambda path, table: log.info("%s: %d rows, %d columns", path,
+                                                             table.num_rows, table.num_columns))

@@ -37,7 +37,8 @@ RECORD = "completeness"
 RECORD_VERSION = 1
 # The tile columns the fingerprint covers: the coordinates and each point's index in the source.
 FINGERPRINT_COLUMNS = ("x", "y", "z", "point_index")
-REDO = "delete the feature table and rerun (the workflow recomputes it)"
+REDO = ("delete the feature table and rerun (in the workflow, delete the part folder that holds it: "
+        "the workflow recomputes the folder)")
 # The record's shape (a table's metadata is read as untrusted input: pcss.io.own_metadata).
 _RECORD_SHAPE = fields({"complete": boolean, "version": integer(1),
                         "tile": fields({"file": optional(string()), "rows": integer(0), "fingerprint": string()}),

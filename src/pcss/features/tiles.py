@@ -21,6 +21,9 @@ from, the spec, the features), which every reader checks against the tile it is 
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Callable, Iterable
+
 import numpy as np
 import pyarrow as pa
 
@@ -31,6 +34,8 @@ from pcss.features.compute import feature_table
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.sets import completeness_record, with_record
 from pcss.io import canonical
+from pcss.io.atomic import atomic_dir
+from pcss.io.parquet import read_parquet, write_feature_parquet
 from pcss.io.tiles import core_mask
 
 NOT_COMPUTED = -1
@@ -85,6 +90,27 @@ def tile_feature_table(tile: pa.Table, spec: Neighbourhood | str, features=None,
         full[core & returns] = values
         columns[name] = pa.array(full)
     return with_record(canonical.with_metadata(pa.table(columns), meta), record)
+
+
+def write_feature_part(tile_files: Iterable[str | Path], out_dir: str | Path, spec: Neighbourhood | str,
+                       features=None, threads: int | None = None,
+                       progress: Callable[[int], None] | None = None,
+                       on_table: Callable[[Path, pa.Table], None] | None = None) -> list[Path]:
+    """The feature tables of a group of tiles (``pcss.io.tiles.tile_parts``), one
+    ``<tile stem>.parquet`` per tile in the folder ``out_dir``, which appears only once every
+    table is written (``atomic_dir``: a job killed halfway leaves no folder to be taken as
+    done). Tiles are read and computed one at a time. Returns the tables' final paths."""
+    out_dir = Path(out_dir)
+    written = []
+    with atomic_dir(out_dir) as tmp:
+        for tile_file in map(Path, tile_files):
+            table = tile_feature_table(read_parquet(tile_file), spec, features, threads=threads,
+                                       progress=progress, tile_file=tile_file)
+            write_feature_parquet(table, tmp / f"{tile_file.stem}.parquet")
+            written.append(out_dir / f"{tile_file.stem}.parquet")
+            if on_table is not None:
+                on_table(written[-1], table)
+    return written
 
 
 def no_returns(tile: pa.Table) -> np.ndarray:

@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import hashlib
 import json
 import math
 import os
+import shutil
 import socket
 import stat
 import tempfile
@@ -70,6 +72,62 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
         raise
     finally:
         if lock is not None:   # after the rename or the unlink: the lock guards the name until then
+            os.close(lock)
+
+
+@contextlib.contextmanager
+def atomic_dir(target: str | Path) -> Iterator[Path]:
+    """Yield a new empty folder beside `target`; on success it takes `target`'s name (a folder
+    already there is replaced), so that `target` only ever exists whole.
+
+    For outputs that are a folder of files (a group of feature tables). The temporary folder is
+    ``.{name}.{host}.dir<random>.tmp``; its writer holds the lock of a ``.lock`` file in it until
+    the rename, so a folder that a killed process left behind is told from a live one and
+    removed by the next write of the same target on the same host."""
+    target = Path(target)
+    if target.exists() and not target.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "the output is a file, not a folder", str(target))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    prefix, _ = _name_parts(target)
+    _remove_stale_dirs(target.parent, prefix + "dir")
+    tmp = Path(tempfile.mkdtemp(prefix=prefix + "dir", suffix=".tmp", dir=target.parent))
+    lock = None
+    try:
+        with contextlib.suppress(_NoLocks):
+            lock = _lock(tmp / ".lock", create=True)
+        yield tmp
+        (tmp / ".lock").unlink(missing_ok=True)
+        os.chmod(tmp, 0o777 & ~_umask())
+        _replace_dir(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    finally:
+        if lock is not None:
+            os.close(lock)
+
+
+def _replace_dir(new: Path, target: Path) -> None:
+    """Rename ``new`` onto ``target``; an existing ``target`` is moved aside first and removed
+    after (a folder cannot be renamed onto a folder that is not empty)."""
+    if not target.is_dir():
+        os.replace(new, target)
+        return
+    old = Path(tempfile.mkdtemp(prefix=_name_parts(target)[0] + "old", suffix=".tmp", dir=target.parent))
+    os.replace(target, old / target.name)
+    os.replace(new, target)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _remove_stale_dirs(parent: Path, prefix: str) -> None:
+    """Remove the temporary folders named ``prefix*.tmp`` whose lock no live process holds."""
+    for stale in parent.glob(f"{glob.escape(prefix)}*.tmp"):
+        try:
+            lock = _lock(stale / ".lock", create=False)
+        except _NoLocks:
+            return
+        if lock is not None:
+            shutil.rmtree(stale, ignore_errors=True)
             os.close(lock)
 
 

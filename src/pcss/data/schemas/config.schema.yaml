@@ -80,6 +80,14 @@ properties:
     type: integer
     minimum: 1000
     default: 1000000
+  feature_job_points:
+    description: >
+      Tiles are grouped into feature jobs of at least this many points (core and buffer), in tile
+      order; a tile that large is a job of its own (pcss.io.tiles.tile_parts). A job's start-up
+      costs about 1.5 s, more than a tile of 50,000 points takes; 1 gives one job per tile.
+    type: integer
+    minimum: 1
+    default: 500000
   synthetic:
     description: >
       Parameters of the synthetic demo scenes; keys are the fields of
