@@ -1,8 +1,12 @@
-"""Chapter 4's point networks: RandLA-Net on the feature subsets (Superpoint Graph to come).
+"""Chapter 4's point networks: RandLA-Net on the feature subsets (Superpoint Graph: its partition
+so far, the network to come).
 
 - ``randlanet``: the network in pure torch (channel-last tensors; the architecture and parameter
   count of Open3D-ML's RandLANet, which the parity benchmark checks it against).
 - ``sampling``: everything index-based, prepared in the data loader on numpy arrays: grid
   sub-sampling, per-layer neighbour / sub-sampling / up-sampling indices, the spatially regular
   sampler and test-time voting.
+- ``partition``, ``cutpursuit``, ``maxflow``: Superpoint Graph's partition into superpoints
+  (voxel grid, geometric features, kNN graph, ℓ0 cut pursuit with pcss's own minimum cut);
+  numpy and numba, no torch.
 """

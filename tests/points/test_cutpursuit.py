@@ -1,0 +1,147 @@
+"""ℓ0 cut pursuit (``pcss.points.cutpursuit``) and its minimum cut (``pcss.points.maxflow``):
+the cut against scipy's integer max-flow, the partition against the exact optimum on a chain
+(the Potts segmentation by dynamic programming), determinism across thread counts."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_flow
+
+from pcss.points import maxflow
+from pcss.points.cutpursuit import CutPursuitConfig, cut_pursuit, energy, undirected_edges
+
+
+def _random_graph(rng, n, m):
+    u = rng.integers(0, n, m)
+    v = rng.integers(0, n, m)
+    keep = u != v
+    return undirected_edges(u[keep], v[keep], np.ones(keep.sum()), n)
+
+
+def _cut_cost(side, u, v, cap, source_cap, sink_cap):
+    """What a labelling pays: terminal arcs cut, plus each edge with its ends on two sides."""
+    return float(source_cap[side == 1].sum() + sink_cap[side == 0].sum()
+                 + cap[side[u] != side[v]].sum())
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_minimum_cut_equals_scipys_max_flow(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(5, 300))
+    u, v, _ = _random_graph(rng, n, 4 * n)
+    cap = rng.integers(1, 20, u.size).astype(float)
+    source_cap = np.where(rng.random(n) < 0.3, rng.integers(1, 30, n), 0).astype(float)
+    sink_cap = np.where(rng.random(n) < 0.3, rng.integers(1, 30, n), 0).astype(float)
+    # scipy: nodes 0..n-1, source n, sink n+1, each edge both ways
+    rows = np.concatenate([u, v, np.full(n, n), np.arange(n)])
+    cols = np.concatenate([v, u, np.arange(n), np.full(n, n + 1)])
+    data = np.concatenate([cap, cap, source_cap, sink_cap]).astype(np.int32)
+    graph = csr_matrix((data, (rows, cols)), shape=(n + 2, n + 2))
+    expected = maximum_flow(graph, n, n + 1).flow_value
+    # pcss: the common part of the two terminal arcs is paid whatever the cut
+    first, head, sister, edge = maxflow.csr(n, u, v)
+    side = np.zeros(n, np.int8)
+    flow = maxflow.solve_groups(np.arange(n), np.array([0, n]), first, head, sister, cap[edge].copy(),
+                                source_cap - sink_cap, side)
+    common = np.minimum(source_cap, sink_cap).sum()
+    assert flow + common == pytest.approx(expected, abs=1e-9)
+    assert _cut_cost(side, u, v, cap, source_cap, sink_cap) == pytest.approx(expected, abs=1e-9)
+
+
+def test_independent_groups_are_cut_as_if_alone():
+    rng = np.random.default_rng(7)
+    parts = []
+    for k in range(5):
+        n = 60
+        u, v, _ = _random_graph(rng, n, 200)
+        parts.append((u + 60 * k, v + 60 * k, rng.random(u.size), rng.normal(size=n)))
+    u, v, cap, tr = (np.concatenate(x) for x in zip(*parts))
+    first, head, sister, edge = maxflow.csr(300, u, v)
+    side = np.zeros(300, np.int8)
+    total = maxflow.solve_groups(np.arange(300), np.arange(0, 301, 60), first, head, sister,
+                                 cap[edge].copy(), tr.copy(), side)
+    alone = 0.0
+    for k, (pu, pv, pc, ptr) in enumerate(parts):
+        f, h, s, e = maxflow.csr(60, pu - 60 * k, pv - 60 * k)
+        one = np.zeros(60, np.int8)
+        alone += maxflow.solve_groups(np.arange(60), np.array([0, 60]), f, h, s, pc[e].copy(), ptr.copy(), one)
+    assert total == pytest.approx(alone, rel=1e-12)
+
+
+def _potts_optimum(y, w, lam):
+    """The exact ℓ0 optimum on a chain: F[j] = min_i F[i] + ½ SSE(y[i:j]) + ½ λ w[i-1] (i > 0)."""
+    n = len(y)
+    c1 = np.concatenate([np.zeros((1, y.shape[1])), np.cumsum(y, axis=0)])
+    c2 = np.concatenate([[0.0], np.cumsum((y ** 2).sum(axis=1))])
+    best = np.full(n + 1, np.inf)
+    best[0] = 0.0
+    for j in range(1, n + 1):
+        i = np.arange(j)
+        length = j - i
+        sse = (c2[j] - c2[i]) - ((c1[j] - c1[i]) ** 2).sum(axis=1) / length
+        jump = np.where(i > 0, 0.5 * lam * w[np.maximum(i - 1, 0)], 0.0)
+        best[j] = (best[i] + 0.5 * sse + jump).min()
+    return best[n]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_on_a_chain_the_energy_is_within_2_percent_of_the_exact_optimum(seed):
+    rng = np.random.default_rng(seed)
+    n, d = 400, int(rng.integers(1, 4))
+    cuts = np.sort(rng.choice(np.arange(1, n), size=int(rng.integers(3, 15)), replace=False))
+    levels = rng.normal(scale=2.0, size=(len(cuts) + 1, d))
+    y = np.repeat(levels, np.diff(np.concatenate([[0], cuts, [n]])), axis=0) + rng.normal(scale=0.5, size=(n, d))
+    w = rng.uniform(0.5, 1.5, n - 1)
+    lam = float(rng.choice([0.5, 2.0, 8.0]))
+    u, v = np.arange(n - 1), np.arange(1, n)
+    part = cut_pursuit(y, u, v, w, CutPursuitConfig(reg_strength=lam, seed=seed))
+    optimum = _potts_optimum(y, w, lam)
+    assert part.energy == pytest.approx(energy(y, u, v, w, part.components, lam)[0])
+    # measured over seeds 0-7: worst ratio printed by the assertion; bar 1.02 (the issue's 2 %)
+    assert part.energy <= 1.02 * optimum, (part.energy / optimum, part.n_components)
+
+
+def _blocks(seed, n_side=40):
+    """A grid graph with four constant quadrants and noise."""
+    rng = np.random.default_rng(seed)
+    ii, jj = np.meshgrid(np.arange(n_side), np.arange(n_side), indexing="ij")
+    idx = ii * n_side + jj
+    quadrant = (ii >= n_side // 2) * 2 + (jj >= n_side // 2)
+    y = np.eye(4)[quadrant.ravel()] + rng.normal(scale=0.2, size=(n_side * n_side, 4))
+    u = np.concatenate([idx[:-1, :].ravel(), idx[:, :-1].ravel()])
+    v = np.concatenate([idx[1:, :].ravel(), idx[:, 1:].ravel()])
+    return y, u, v, np.ones(u.size), quadrant.ravel()
+
+
+def test_a_grid_of_four_blocks_is_found():
+    y, u, v, w, truth = _blocks(0)
+    part = cut_pursuit(y, u, v, w, CutPursuitConfig(reg_strength=1.0))
+    assert part.n_components == 4
+    pairs = set(zip(part.components.tolist(), truth.tolist()))
+    assert len(pairs) == 4
+
+
+def test_the_partition_is_the_same_on_any_thread_count():
+    y, u, v, w, _ = _blocks(3)
+    y = y + np.random.default_rng(1).normal(scale=0.5, size=y.shape)   # many small pieces
+    old = numba.get_num_threads()
+    try:
+        results = []
+        for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(threads)
+            results.append(cut_pursuit(y, u, v, w, CutPursuitConfig(reg_strength=0.3, seed=5)))
+    finally:
+        numba.set_num_threads(old)
+    assert all(np.array_equal(r.components, results[0].components) for r in results)
+    assert results[0].n_components > 4
+
+
+def test_no_edges_or_a_huge_strength_give_the_trivial_partitions():
+    y, u, v, w, _ = _blocks(1, n_side=10)
+    one = cut_pursuit(y, u, v, w, CutPursuitConfig(reg_strength=1e9))
+    assert one.n_components == 1 and one.contour == 0
+    none = cut_pursuit(y, u[:0], v[:0], w[:0], CutPursuitConfig(reg_strength=1.0))
+    assert none.n_components == len(y) and none.fidelity == 0
