@@ -46,6 +46,7 @@ class CutPursuitConfig:
     tolerance: float = 1e-3
     swap_rounds: int = 2
     patience: int = 0
+    isolate: bool = True
     seed: int = 0
 
 
@@ -119,7 +120,8 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
     record = (comp, np.zeros(int(comp.max()) + 1, bool))     # (labelling, saturated per component)
     for iterations in range(1, config.max_iterations + 1):
         split, record = _split(y, u, v, w, comp, lam, config, iterations, _saturated(comp, *record))
-        split = _isolate(y, u, v, w, split, lam)
+        if config.isolate:
+            split = _isolate(y, u, v, w, split, lam)
         merged = _merge(y, u, v, w, split, lam)
         merged = _connected(n, u, v, merged[u] == merged[v])
         current = energy(y, u, v, w, merged, lam)
@@ -157,17 +159,26 @@ def _split(y, u, v, w, comp, lam, config, iteration, saturated):
         iu, iv, iw = u[cuts], v[cuts], w[cuts]
         first, head, sister, edge = maxflow.csr(n, iu, iv)
         capacity = 0.5 * lam * iw[edge]
-        groups_order, groups_start = _groups(order, starts, active, nb.get_num_threads())
-        for _ in range(config.flow_steps):
+        for step in range(config.flow_steps):
+            groups_order, groups_start = _groups(order, starts, active, nb.get_num_threads())
             tr = _terminal(y, comp, h0, h1)
             maxflow.solve_groups(groups_order, groups_start, first, head, sister, capacity.copy(), tr, side)
             h0, h1 = _side_means(y, comp, side, h0, h1, n_comp)
-    ones = np.bincount(comp, weights=side, minlength=n_comp)
-    whole = (ones == 0) | (ones == np.diff(starts))
+            # a component its cut left whole keeps its values: cutting it again changes nothing
+            active &= ~_whole(comp, side, starts)
+            if not active.any():
+                break
+    whole = _whole(comp, side, starts)
     pieces = _connected(n, u[inside], v[inside], side[u[inside]] == side[v[inside]])
     parent = np.zeros(int(pieces.max()) + 1, np.int64)
     parent[pieces] = comp
     return pieces, (pieces, whole[parent])
+
+
+def _whole(comp, side, starts):
+    """Per component: whether all its nodes are on one side."""
+    ones = np.bincount(comp, weights=side, minlength=starts.size - 1)
+    return (ones == 0) | (ones == np.diff(starts))
 
 
 @nb.njit(**_JIT)
