@@ -70,3 +70,38 @@ def test_every_point_gets_the_superpoint_of_its_node(voxel):
     xyz = _plane(rng, 2000, 2)
     result = partition_cloud(xyz, PartitionConfig(voxel=voxel))
     np.testing.assert_array_equal(result.superpoint, result.partition.components[result.voxels.of_point])
+
+
+def _tile_table(rng):
+    from pcss.io import canonical
+    xyz = np.concatenate([_plane(rng, 3000, 2), _plane(rng, 3000, 0)])
+    core = (xyz[:, 1] < 3.0).astype(np.uint8)
+    return canonical.make_table({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "class": np.zeros(len(xyz), np.int64),
+                                 "point_index": np.arange(len(xyz)), "core": core})
+
+
+def test_a_part_folder_holds_each_tiles_superpoints_with_its_record(tmp_path):
+    import pyarrow.parquet as pq
+
+    from pcss.features.sets import check_pair
+    from pcss.io import canonical
+    from pcss.io.parquet import write_parquet
+    from pcss.points.partition import RECORD_SPEC, write_superpoint_part
+    rng = np.random.default_rng(3)
+    files = []
+    for name in ("0_0", "1_0"):
+        write_parquet(_tile_table(rng), tmp_path / "tiles" / f"{name}.parquet")
+        files.append(tmp_path / "tiles" / f"{name}.parquet")
+    config = PartitionConfig.from_dict({"voxel": 0.05, "reg_strength": 0.5})
+    written = write_superpoint_part(files, tmp_path / "part0", config)
+    assert [p.name for p in written] == ["0_0.parquet", "1_0.parquet"]
+    for table_file, tile_file in zip(written, files):
+        check_pair(table_file, tile_file, spec=RECORD_SPEC, points=True)      # whole, and this tile's
+        table = pq.read_table(table_file)
+        core = pq.read_table(tile_file).column("core").to_numpy().astype(bool)
+        sp = table.column("superpoint").to_numpy()
+        assert np.all(sp[~core] == -1) and np.all(sp[core] >= 0)
+        meta = canonical.metadata(table)
+        assert meta["superpoints"] == sp.max() + 1 and meta["partition"]["cut_pursuit"]["reg_strength"] == 0.5
+    with pytest.raises(TypeError, match="voxels"):
+        PartitionConfig.from_dict({"voxels": 0.1})

@@ -409,12 +409,18 @@ def _means(y, comp, n_comp):
     return sums / np.maximum(counts, 1)[:, None]
 
 
+@nb.njit(**_JIT)
 def _first_seen_order(comp):
-    """Component ids renumbered in order of their first node (a canonical numbering)."""
-    _, first = np.unique(comp, return_index=True)
-    rank = np.empty(len(first), np.int64)
-    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
-    return rank[np.unique(comp, return_inverse=True)[1]]
+    """Component ids renumbered 0, 1, ... in order of their first node (a canonical numbering)."""
+    label = np.full(comp.max() + 1, -1, np.int64)
+    out = np.empty(comp.size, np.int64)
+    k = 0
+    for i in range(comp.size):
+        if label[comp[i]] < 0:
+            label[comp[i]] = k
+            k += 1
+        out[i] = label[comp[i]]
+    return out
 
 
 # --- isolate: nodes that pay more for their fidelity than for all their edges ------------------
@@ -430,8 +436,8 @@ def _isolate(y, u, v, w, comp, lam):
     if chosen.size == 0:
         return comp
     out = comp.copy()
-    out[chosen] = n_comp + np.arange(chosen.size)
-    return _first_seen_order(out)
+    out[chosen] = n_comp + np.arange(chosen.size)   # no component empties: each keeps a node
+    return out
 
 
 @nb.njit(**_JIT)
@@ -546,7 +552,7 @@ def _merge(y, u, v, w, comp, lam):
         a, b, wab = _reduce(a, b, wab[keep], n_comp)
         root = _flatten(root)
     root = _flatten(root)
-    return np.unique(root[comp], return_inverse=True)[1].astype(np.int64)
+    return _first_seen_order(root[comp])
 
 
 def _reduce(a, b, w, n_comp):

@@ -18,11 +18,22 @@ its tile only).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
 
 import numpy as np
+import pyarrow as pa
 from scipy.spatial import cKDTree
 
+from pcss.features.sets import completeness_record, with_record
+from pcss.io import canonical
+from pcss.io.atomic import atomic_dir
+from pcss.io.parquet import read_parquet, write_feature_parquet
+from pcss.io.tiles import core_mask
 from pcss.points.cutpursuit import CutPursuitConfig, Partition, cut_pursuit, undirected_edges
+
+SUPERPOINT = "superpoint"
+RECORD_SPEC = "partition"      # the completeness record's spec of a superpoint table
 
 GEOMETRIC = ("linearity", "planarity", "scattering", "verticality")
 
@@ -40,6 +51,17 @@ class PartitionConfig:
         return {"voxel": self.voxel, "k_geometric": self.k_geometric, "k_adjacency": self.k_adjacency,
                 "verticality_weight": self.verticality_weight,
                 "cut_pursuit": dict(vars(self.cut_pursuit))}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> "PartitionConfig":
+        """The settings from a config mapping (keys as ``to_dict``; ``reg_strength`` may sit at
+        the top level); unknown keys are a TypeError naming them."""
+        doc = dict(doc)
+        search = dict(doc.pop("cut_pursuit", None) or {})
+        if "reg_strength" in doc:
+            search["reg_strength"] = doc.pop("reg_strength")
+        search.setdefault("reg_strength", CutPursuitConfig(reg_strength=0.8).reg_strength)
+        return cls(**doc, cut_pursuit=CutPursuitConfig(**search))
 
 
 @dataclass
@@ -171,3 +193,36 @@ def partition_cloud(xyz: np.ndarray, config: PartitionConfig = PartitionConfig()
     superpoint = node_sp[voxels.of_point]
     superpoint[~core] = -1
     return CloudPartition(superpoint, part, voxels, graph)
+
+
+def tile_superpoints(tile: pa.Table, config: PartitionConfig = PartitionConfig(), threads: int = 1,
+                     tile_file: str | Path | None = None, progress=None) -> pa.Table:
+    """The superpoint table of one tile: ``superpoint`` per row (row-aligned with the tile;
+    -1 for buffer rows, ids 0.. local to the tile), with the partition's settings and result in
+    its metadata and the completeness record of ``pcss.features.sets`` (checked by readers)."""
+    xyz = np.column_stack([tile.column(c).to_numpy() for c in ("x", "y", "z")]).astype(np.float64)
+    result = partition_cloud(xyz, config, core=core_mask(tile), threads=threads, progress=progress)
+    part = result.partition
+    table = pa.table({SUPERPOINT: pa.array(result.superpoint.astype(np.int32))})
+    meta = {"partition": config.to_dict(), "superpoints": part.n_components, "nodes": len(result.voxels.xyz),
+            "energy": part.energy, "iterations": part.iterations}
+    record = completeness_record(tile, tile_file, RECORD_SPEC, [], [SUPERPOINT])
+    return with_record(canonical.with_metadata(table, meta), record)
+
+
+def write_superpoint_part(tile_files: Iterable[str | Path], out_dir: str | Path,
+                          config: PartitionConfig = PartitionConfig(), threads: int = 1,
+                          on_table=None) -> list[Path]:
+    """The superpoint tables of a group of tiles (``pcss.io.tiles.tile_parts``), one
+    ``<tile stem>.parquet`` each, in the folder ``out_dir`` that appears only once all are
+    written (``atomic_dir``). One tile in memory at a time."""
+    out_dir = Path(out_dir)
+    written = []
+    with atomic_dir(out_dir) as tmp:
+        for tile_file in map(Path, tile_files):
+            table = tile_superpoints(read_parquet(tile_file), config, threads, tile_file)
+            write_feature_parquet(table, tmp / f"{tile_file.stem}.parquet")
+            written.append(out_dir / f"{tile_file.stem}.parquet")
+            if on_table is not None:
+                on_table(written[-1], table)
+    return written
