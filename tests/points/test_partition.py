@@ -105,3 +105,13 @@ def test_a_part_folder_holds_each_tiles_superpoints_with_its_record(tmp_path):
         assert meta["superpoints"] == sp.max() + 1 and meta["partition"]["cut_pursuit"]["reg_strength"] == 0.5
     with pytest.raises(TypeError, match="voxels"):
         PartitionConfig.from_dict({"voxels": 0.1})
+
+
+def test_nodes_follow_a_morton_curve_so_that_neighbours_are_near_in_memory():
+    from pcss.points.partition import morton_order
+    grid = np.stack(np.meshgrid(*[np.arange(16.0)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    shuffled = grid[np.random.default_rng(0).permutation(len(grid))]
+    ordered = shuffled[morton_order(shuffled)]
+    steps = np.linalg.norm(np.diff(ordered, axis=0), axis=1)
+    assert np.median(steps) == 1.0 and steps.mean() < 2.0      # shuffled: ~11 cells apart
+    assert sorted(map(tuple, ordered)) == sorted(map(tuple, grid))

@@ -114,7 +114,7 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
     if n == 0:
         return Partition(np.zeros(0, np.int64), np.zeros((0, y.shape[1])), 0.0, 0.0, 0.0, 0)
     lam = float(config.reg_strength)
-    comp = _connected(n, u, v, np.ones(len(u), bool))
+    comp = _union_find(n, u, v, np.zeros(n, np.int64), np.zeros(n, np.int64))
     best = energy(y, u, v, w, comp, lam)
     iterations, stalled = 0, 0
     record = (comp, np.zeros(int(comp.max()) + 1, bool))     # (labelling, saturated per component)
@@ -123,7 +123,7 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
         if config.isolate:
             split = _isolate(y, u, v, w, split, lam)
         merged = _merge(y, u, v, w, split, lam)
-        merged = _connected(n, u, v, merged[u] == merged[v])
+        merged = _union_find(n, u, v, merged, merged)
         current = energy(y, u, v, w, merged, lam)
         if progress is not None:
             progress(iterations, int(merged.max()) + 1, current[0])
@@ -152,13 +152,9 @@ def _split(y, u, v, w, comp, lam, config, iteration, saturated):
     h0, h1, splittable = _two_means(y, order, starts, config.kmeans_iterations, config.kmeans_restarts,
                                     np.uint64(config.seed), np.uint64(iteration))
     active = splittable & ~saturated
-    inside = comp[u] == comp[v]
     side = np.zeros(n, np.int8)
     if active.any():
-        cuts = inside & active[comp[u]]
-        iu, iv, iw = u[cuts], v[cuts], w[cuts]
-        first, head, sister, edge = maxflow.csr(n, iu, iv)
-        capacity = 0.5 * lam * iw[edge]
+        first, head, sister, capacity = maxflow.csr_within(n, u, v, w, comp, active, 0.5 * lam)
         for step in range(config.flow_steps):
             groups_order, groups_start = _groups(order, starts, active, nb.get_num_threads())
             tr = _terminal(y, comp, h0, h1)
@@ -169,7 +165,7 @@ def _split(y, u, v, w, comp, lam, config, iteration, saturated):
             if not active.any():
                 break
     whole = _whole(comp, side, starts)
-    pieces = _connected(n, u[inside], v[inside], side[u[inside]] == side[v[inside]])
+    pieces = _union_find(n, u, v, comp, side)
     parent = np.zeros(int(pieces.max()) + 1, np.int64)
     parent[pieces] = comp
     return pieces, (pieces, whole[parent])
@@ -353,18 +349,13 @@ def _side_means(y, comp, side, h0, h1, n_comp):
     return new0, new1
 
 
-def _connected(n, u, v, keep):
-    """Component id per node of the graph of the edges ``keep`` (numbered in order of each
-    component's first node)."""
-    return _union_find(n, u, v, np.asarray(keep, np.bool_))
-
-
 @nb.njit(**_JIT)
-def _union_find(n, u, v, keep):
-    # union by smaller root id with path halving; then roots numbered by first node
+def _union_find(n, u, v, label_a, label_b):
+    """Connected pieces (numbered by first node) of the graph of the edges whose ends agree in
+    both labellings: union by smaller root, path halving."""
     parent = np.arange(n)
     for e in range(u.size):
-        if not keep[e]:
+        if label_a[u[e]] != label_a[v[e]] or label_b[u[e]] != label_b[v[e]]:
             continue
         a, b = u[e], v[e]
         while parent[a] != a:
@@ -472,7 +463,7 @@ def _refine(y, u, v, w, comp, best, lam, rounds):
     the saturation that keeps the split step cheap."""
     for _ in range(rounds):
         moved = _merge(y, u, v, w, _swap(y, u, v, w, comp, lam), lam)
-        moved = _connected(len(y), u, v, moved[u] == moved[v])
+        moved = _union_find(len(y), u, v, moved, moved)
         current = energy(y, u, v, w, moved, lam)
         if current[0] >= best[0]:
             break
@@ -505,19 +496,17 @@ def _swap(y, u, v, w, comp, lam):
     h1 = np.zeros((n_comp, y.shape[1]))
     h0[pa], h1[pa] = values[pa], values[pb]   # indexed by the pair's first component
     h0[pb], h1[pb] = values[pa], values[pb]
-    inside = (node_pair[u] >= 0) & (node_pair[u] == node_pair[v])
-    iu, iv, iw = u[inside], v[inside], w[inside]
-    first, head, sister, edge = maxflow.csr(n, iu, iv)
+    first, head, sister, capacity = maxflow.csr_within(n, u, v, w, node_pair, np.ones(pa.size, np.bool_),
+                                                       0.5 * lam)
     members, starts = _members(np.where(node_pair >= 0, node_pair, pa.size), pa.size + 1)
     side = np.zeros(n, np.int8)
     groups_order, groups_start = _groups(members, starts[:-1], np.ones(pa.size, bool), nb.get_num_threads())
     tr = _terminal(y, comp, h0, h1)
-    maxflow.solve_groups(groups_order, groups_start, first, head, sister, 0.5 * lam * iw[edge], tr, side)
+    maxflow.solve_groups(groups_order, groups_start, first, head, sister, capacity, tr, side)
     moved = comp.copy()
     in_pair = node_pair >= 0
     moved[in_pair] = np.where(side[in_pair] == 0, pa[node_pair[in_pair]], pb[node_pair[in_pair]])
-    same = moved[u] == moved[v]
-    return _connected(n, u, v, same)
+    return _union_find(n, u, v, moved, moved)
 
 
 # --- merge -----------------------------------------------------------------------------------

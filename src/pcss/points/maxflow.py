@@ -55,6 +55,37 @@ def csr(n, tail, head_in):
 
 
 @nb.njit(**_JIT)
+def csr_within(n, tail, head_in, weight, label, allowed, scale):
+    """(first, head, sister, capacity) as ``csr`` of the edges whose two ends share a label
+    ``l >= 0`` with ``allowed[l]``, each arc's capacity ``scale`` x its edge's weight: the
+    sub-graphs of several components at once, without copying the edge list."""
+    m = tail.size
+    first = np.zeros(n + 1, np.int64)
+    for e in range(m):
+        a, b = tail[e], head_in[e]
+        if label[a] == label[b] and label[a] >= 0 and allowed[label[a]]:
+            first[a + 1] += 1
+            first[b + 1] += 1
+    for v in range(n):
+        first[v + 1] += first[v]
+    fill = first[:-1].copy()
+    total = first[n]
+    head = np.empty(total, np.int32)
+    sister = np.empty(total, np.int32)
+    capacity = np.empty(total)
+    for e in range(m):
+        a, b = tail[e], head_in[e]
+        if label[a] == label[b] and label[a] >= 0 and allowed[label[a]]:
+            i, j = fill[a], fill[b]
+            fill[a] += 1
+            fill[b] += 1
+            head[i], head[j] = b, a
+            sister[i], sister[j] = j, i
+            capacity[i] = capacity[j] = scale * weight[e]
+    return first, head, sister, capacity
+
+
+@nb.njit(**_JIT)
 def max_flow(nodes, first, head, sister, rcap, tr, tree, parent, ts, dist, queued):
     """Maximum flow over the sub-graph of ``nodes`` (no arc with capacity may leave it);
     ``rcap`` and ``tr`` are left residual. Afterwards ``tree[v] == SOURCE`` (with a parent)
