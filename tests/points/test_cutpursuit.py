@@ -101,7 +101,7 @@ def test_on_a_chain_the_energy_is_within_2_percent_of_the_exact_optimum(seed):
     optimum = _potts_optimum(y, w, lam)
     assert part.energy == pytest.approx(energy(y, u, v, w, part.components, lam)[0])
     # the bar, 2 %. Measured: these 8 signals 1.000-1.011 (worst seed 6); over 40 signals
-    # x 3 seeds mean 1.0050, worst 1.023 (lambda 0.5, where the optimum isolates ~150 of 400
+    # x 3 seeds mean 1.0052, worst 1.024 (lambda 0.5, where the optimum isolates ~150 of 400
     # nodes); pycut-pursuit on the same 40: mean 1.0100, worst 1.0275. Deterministic: the
     # partition does not depend on the thread count (test below).
     assert part.energy <= 1.02 * optimum, (part.energy / optimum, part.n_components)

@@ -47,6 +47,7 @@ class CutPursuitConfig:
     swap_rounds: int = 2
     patience: int = 0
     isolate: bool = True
+    settle: float = 0.02
     seed: int = 0
 
 
@@ -119,11 +120,13 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
     iterations, stalled = 0, 0
     record = (comp, np.zeros(int(comp.max()) + 1, bool))     # (labelling, saturated per component)
     for iterations in range(1, config.max_iterations + 1):
-        split, record = _split(y, u, v, w, comp, lam, config, iterations, _saturated(comp, *record))
+        split, record, attempted = _split(y, u, v, w, comp, lam, config, iterations,
+                                          _saturated(comp, *record))
         if config.isolate:
             split = _isolate(y, u, v, w, split, lam)
         merged = _merge(y, u, v, w, split, lam)
         merged = _union_find(n, u, v, merged, merged)
+        record = (merged, _saturated(merged, *record) | _settled(comp, merged, attempted, config.settle))
         current = energy(y, u, v, w, merged, lam)
         if progress is not None:
             progress(iterations, int(merged.max()) + 1, current[0])
@@ -152,6 +155,7 @@ def _split(y, u, v, w, comp, lam, config, iteration, saturated):
     h0, h1, splittable = _two_means(y, order, starts, config.kmeans_iterations, config.kmeans_restarts,
                                     np.uint64(config.seed), np.uint64(iteration))
     active = splittable & ~saturated
+    attempted = active.copy()
     side = np.zeros(n, np.int8)
     if active.any():
         first, head, sister, capacity = maxflow.csr_within(n, u, v, w, comp, active, 0.5 * lam)
@@ -168,13 +172,41 @@ def _split(y, u, v, w, comp, lam, config, iteration, saturated):
     pieces = _union_find(n, u, v, comp, side)
     parent = np.zeros(int(pieces.max()) + 1, np.int64)
     parent[pieces] = comp
-    return pieces, (pieces, whole[parent])
+    return pieces, (pieces, whole[parent]), attempted
 
 
 def _whole(comp, side, starts):
     """Per component: whether all its nodes are on one side."""
     ones = np.bincount(comp, weights=side, minlength=starts.size - 1)
     return (ones == 0) | (ones == np.diff(starts))
+
+
+@nb.njit(**_JIT)
+def _settled(before, after, attempted, tolerance):
+    """Per component of ``after``: whether it is, to within ``tolerance`` of its nodes and of
+    theirs, a component of ``before`` whose split was attempted. Such a split came to nothing
+    (what it cut off was merged back, or a few nodes moved): cutting it again would repeat it,
+    so it counts as saturated (the dominant part is read from the component's first node;
+    where that node is in the minority, the component is simply not saturated)."""
+    n_after, n_before = after.max() + 1, before.max() + 1
+    candidate = np.full(n_after, -1, np.int64)
+    size_after = np.zeros(n_after, np.int64)
+    size_before = np.zeros(n_before, np.int64)
+    overlap = np.zeros(n_after, np.int64)
+    for i in range(after.size):
+        k = after[i]
+        if candidate[k] < 0:
+            candidate[k] = before[i]
+        size_after[k] += 1
+        size_before[before[i]] += 1
+        if before[i] == candidate[k]:
+            overlap[k] += 1
+    out = np.zeros(n_after, np.bool_)
+    for k in range(n_after):
+        j = candidate[k]
+        out[k] = (attempted[j] and overlap[k] >= (1.0 - tolerance) * size_after[k]
+                  and overlap[k] >= (1.0 - tolerance) * size_before[j])
+    return out
 
 
 @nb.njit(**_JIT)
