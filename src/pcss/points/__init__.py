@@ -8,5 +8,6 @@ so far, the network to come).
   sampler and test-time voting.
 - ``partition``, ``cutpursuit``, ``maxflow``: Superpoint Graph's partition into superpoints
   (voxel grid, geometric features, kNN graph, ℓ0 cut pursuit with pcss's own minimum cut);
-  numpy and numba, no torch.
+  ``superedges``: its graph of superpoints and the 13 edge features; numpy, scipy and numba,
+  no torch.
 """
