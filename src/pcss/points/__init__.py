@@ -1,5 +1,5 @@
-"""Chapter 4's point networks: RandLA-Net on the feature subsets (Superpoint Graph: its partition
-so far, the network to come).
+"""Chapter 4's point networks: RandLA-Net on the feature subsets, and Superpoint Graph (its
+partition, graph and network so far; training and the workflow to come).
 
 - ``randlanet``: the network in pure torch (channel-last tensors; the architecture and parameter
   count of Open3D-ML's RandLANet, which the parity benchmark checks it against).
@@ -9,5 +9,5 @@ so far, the network to come).
 - ``partition``, ``cutpursuit``, ``maxflow``: Superpoint Graph's partition into superpoints
   (voxel grid, geometric features, kNN graph, ℓ0 cut pursuit with pcss's own minimum cut);
   ``superedges``: its graph of superpoints and the 13 edge features; numpy, scipy and numba,
-  no torch.
+  no torch. ``spg``: its network (PointNet embedding, ECC-GRU, classifier) in pure torch.
 """
