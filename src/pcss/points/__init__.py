@@ -9,5 +9,6 @@ partition, graph and network so far; training and the workflow to come).
 - ``partition``, ``cutpursuit``, ``maxflow``: Superpoint Graph's partition into superpoints
   (voxel grid, geometric features, kNN graph, ℓ0 cut pursuit with pcss's own minimum cut);
   ``superedges``: its graph of superpoints and the 13 edge features; numpy, scipy and numba,
-  no torch. ``spg``: its network (PointNet embedding, ECC-GRU, classifier) in pure torch.
+  no torch. ``spg``: its network (PointNet embedding, ECC-GRU, classifier) in pure torch;
+  ``spg_data``: the graph file of a split (npz, no pickles) and the network's inputs.
 """
