@@ -84,3 +84,24 @@ def test_edge_features_are_standardised_with_the_training_statistics():
     z = standardise(arrays["edge_features"], mean, std)
     np.testing.assert_allclose(z.mean(axis=0), 0, atol=1e-9)
     assert np.all((np.abs(z.std(axis=0) - 1) < 1e-9) | (arrays["edge_features"].std(axis=0) == 0))
+
+
+def test_a_training_sample_is_a_union_of_neighbourhoods_cut_at_512_large_superpoints():
+    from pcss.points.spg_data import subsample_graph
+    n = 3000
+    sizes = np.where(np.arange(n) % 3 == 0, 10, 100)          # a third too small to embed
+    source = np.concatenate([np.arange(n - 1), np.arange(1, n)])   # a chain, both ways
+    target = np.concatenate([np.arange(1, n), np.arange(n - 1)])
+    rng = np.random.default_rng(0)
+    kept, edges = subsample_graph(sizes, source, target, rng, neighbourhoods=100, order=3)
+    assert (sizes[kept] >= 40).sum() <= 512 and len(set(kept.tolist())) == len(kept)
+    inside = set(kept.tolist())
+    assert all(source[e] in inside and target[e] in inside for e in edges)
+    everything = set(np.flatnonzero(np.isin(source, kept) & np.isin(target, kept)).tolist())
+    assert set(edges.tolist()) == everything
+    # without the cut: every kept superpoint lies within 3 hops of one of 100 centres
+    kept_all, _ = subsample_graph(sizes, source, target, np.random.default_rng(1), neighbourhoods=100,
+                                  order=3, max_big=0)
+    assert len(kept_all) <= 100 * 7 and len(kept_all) > 100
+    whole, all_edges = subsample_graph(sizes, source, target, rng, neighbourhoods=0, max_big=0)
+    assert len(whole) == n and len(all_edges) == len(source)

@@ -129,3 +129,35 @@ def sample_superpoints(xyz: np.ndarray, channels: np.ndarray, superpoint: np.nda
             out[row, 3:] = channels[pick].T
         diameters[row] = diameter
     return out, diameters, counts
+
+
+def subsample_graph(sizes: np.ndarray, source: np.ndarray, target: np.ndarray, rng: np.random.Generator,
+                    neighbourhoods: int = 100, order: int = 3, max_big: int = 512,
+                    min_points: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """A training sample of a superpoint graph, as the reference draws one: the superpoints in
+    a random order; the union of ``neighbourhoods`` random neighbourhoods of ``order`` hops;
+    then the first of those (in the random order) up to ``max_big`` superpoints of at least
+    ``min_points`` points (so a neighbourhood may be cut: an augmentation). Returns the kept
+    superpoints (ids, in the random order) and the superedges among them (indices into
+    ``source`` / ``target``). A value of 0 switches a step off."""
+    n = len(sizes)
+    rank = rng.permutation(n) if 0 < max_big < n else np.arange(n)      # new position of each id
+    if 0 < neighbourhoods < n:
+        from scipy.sparse import coo_matrix
+
+        adjacency = coo_matrix((np.ones(len(source), bool), (source, target)), shape=(n, n)).tocsr()
+        adjacency = adjacency + adjacency.T
+        reached = np.zeros(n, bool)
+        reached[rng.choice(n, size=neighbourhoods, replace=False)] = True
+        for _ in range(order):
+            reached |= adjacency.dot(reached.astype(np.int8)) > 0
+        subset = np.flatnonzero(reached)
+    else:
+        subset = np.arange(n)
+    subset = subset[np.argsort(rank[subset], kind="stable")]
+    if 0 < max_big < len(subset):
+        big = np.cumsum(sizes[subset] >= min_points)
+        subset = subset[:int(np.searchsorted(big, max_big, side="right"))]
+    keep = np.zeros(n, bool)
+    keep[subset] = True
+    return subset, np.flatnonzero(keep[source] & keep[target])
