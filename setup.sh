@@ -24,11 +24,13 @@ if [ ${#need_debian[@]} -gt 0 ]; then
   fi
 fi
 
-# numba compiles the feature kernels once into its cache beside them (half a minute, seconds when
-# cached): here, rather than in the first feature jobs, several of which would compile at once.
+# numba compiles the feature and partition kernels once into its cache beside them (about a
+# minute, seconds when cached): here, rather than in the first jobs, several of which would
+# compile at once.
 compile_kernels() {
-  .venv/bin/python -c 'from pcss.features.compute import compile_kernels; compile_kernels()' || {
-    echo "setup.sh: compiling the feature kernels failed (see above)" >&2; exit 1; }
+  .venv/bin/python -c 'from pcss.features.compute import compile_kernels; compile_kernels()
+from pcss.points.partition import compile_kernels; compile_kernels()' || {
+    echo "setup.sh: compiling the numba kernels failed (see above)" >&2; exit 1; }
 }
 
 stamp=.venv/.environment.lock.sha256

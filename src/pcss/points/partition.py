@@ -253,3 +253,13 @@ def write_superpoint_part(tile_files: Iterable[str | Path], out_dir: str | Path,
             if on_table is not None:
                 on_table(written[-1], table)
     return written
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) the cut pursuit's and the minimum cut's kernels on
+    a tiny tile (two surfaces, a buffer): setup.sh calls it, so that the first partition job or
+    test does not spend twenty seconds compiling."""
+    rng = np.random.default_rng(0)
+    xyz = rng.uniform(0.0, 2.0, size=(2000, 3))
+    xyz[:1000, 2] = 0.0
+    partition_cloud(xyz, PartitionConfig(cut_pursuit=CutPursuitConfig(reg_strength=0.1)), core=xyz[:, 0] < 1.5)
