@@ -21,6 +21,11 @@ def _random_graph(rng, n, m):
     return undirected_edges(u[keep], v[keep], np.ones(keep.sum()), n)
 
 
+def _csr(n, u, v, cap):
+    """The whole graph's arcs (one label for all nodes)."""
+    return maxflow.csr_within(n, u, v, cap, np.zeros(n, np.int64), np.ones(1, np.bool_), 1.0)
+
+
 def _cut_cost(side, u, v, cap, source_cap, sink_cap):
     """What a labelling pays: terminal arcs cut, plus each edge with its ends on two sides."""
     return float(source_cap[side == 1].sum() + sink_cap[side == 0].sum()
@@ -42,9 +47,9 @@ def test_the_minimum_cut_equals_scipys_max_flow(seed):
     graph = csr_matrix((data, (rows, cols)), shape=(n + 2, n + 2))
     expected = maximum_flow(graph, n, n + 1).flow_value
     # pcss: the common part of the two terminal arcs is paid whatever the cut
-    first, head, sister, edge = maxflow.csr(n, u, v)
+    first, head, sister, arc_cap = _csr(n, u, v, cap)
     side = np.zeros(n, np.int8)
-    flow = maxflow.solve_groups(np.arange(n), np.array([0, n]), first, head, sister, cap[edge].copy(),
+    flow = maxflow.solve_groups(np.arange(n), np.array([0, n]), first, head, sister, arc_cap,
                                 source_cap - sink_cap, side)
     common = np.minimum(source_cap, sink_cap).sum()
     assert flow + common == pytest.approx(expected, abs=1e-9)
@@ -59,15 +64,15 @@ def test_independent_groups_are_cut_as_if_alone():
         u, v, _ = _random_graph(rng, n, 200)
         parts.append((u + 60 * k, v + 60 * k, rng.random(u.size), rng.normal(size=n)))
     u, v, cap, tr = (np.concatenate(x) for x in zip(*parts))
-    first, head, sister, edge = maxflow.csr(300, u, v)
+    first, head, sister, arc_cap = _csr(300, u, v, cap)
     side = np.zeros(300, np.int8)
     total = maxflow.solve_groups(np.arange(300), np.arange(0, 301, 60), first, head, sister,
-                                 cap[edge].copy(), tr.copy(), side)
+                                 arc_cap, tr.copy(), side)
     alone = 0.0
     for k, (pu, pv, pc, ptr) in enumerate(parts):
-        f, h, s, e = maxflow.csr(60, pu - 60 * k, pv - 60 * k)
+        f, h, s, c = _csr(60, pu - 60 * k, pv - 60 * k, pc)
         one = np.zeros(60, np.int8)
-        alone += maxflow.solve_groups(np.arange(60), np.array([0, 60]), f, h, s, pc[e].copy(), ptr.copy(), one)
+        alone += maxflow.solve_groups(np.arange(60), np.array([0, 60]), f, h, s, c, ptr.copy(), one)
     assert total == pytest.approx(alone, rel=1e-12)
 
 

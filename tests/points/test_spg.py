@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import torch
 
-from pcss.points.spg import SpgConfig, SuperpointGraphNet, mean_messages, parameter_count
+from pcss.points.spg import SpgConfig, SuperpointGraphNet, mean_messages
+from pcss.train.publish import count_parameters
 
 
 def test_the_parameter_count_is_the_references():
@@ -20,7 +21,7 @@ def test_the_parameter_count_is_the_references():
     #   GRU cell 32->32: 2 x (3 x 32 x 32 + 3 x 32) = 6,336; input gate 32->32: 1,056
     #   classifier 352->8: 2,824
     #   total 39,172 + 64,064 + 85,216 + 15,104 + 7,392 + 2,824 = 213,772 (the notes: ~213.8k)
-    assert parameter_count(SuperpointGraphNet(SpgConfig())) == 213_772
+    assert count_parameters(SuperpointGraphNet(SpgConfig())) == 213_772
 
 
 def _graph(n_sp=6, points=32, features=11, seed=0):

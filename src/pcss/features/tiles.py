@@ -96,16 +96,24 @@ def write_feature_part(tile_files: Iterable[str | Path], out_dir: str | Path, sp
                        features=None, threads: int | None = None,
                        progress: Callable[[int], None] | None = None,
                        on_table: Callable[[Path, pa.Table], None] | None = None) -> list[Path]:
-    """The feature tables of a group of tiles (``pcss.io.tiles.tile_parts``), one
-    ``<tile stem>.parquet`` per tile in the folder ``out_dir``, which appears only once every
-    table is written (``atomic_dir``: a job killed halfway leaves no folder to be taken as
-    done). Tiles are read and computed one at a time. Returns the tables' final paths."""
+    """The feature tables of a group of tiles (``pcss.io.tiles.tile_parts``): ``write_part``
+    with ``tile_feature_table``."""
+    return write_part(tile_files, out_dir, lambda tile, tile_file: tile_feature_table(
+        tile, spec, features, threads=threads, progress=progress, tile_file=tile_file), on_table)
+
+
+def write_part(tile_files: Iterable[str | Path], out_dir: str | Path,
+               table_of: Callable[[pa.Table, Path], pa.Table],
+               on_table: Callable[[Path, pa.Table], None] | None = None) -> list[Path]:
+    """One per-tile table (``table_of(tile, tile_file)``) for each tile of a group, as
+    ``<tile stem>.parquet`` in the folder ``out_dir``, which appears only once every table is
+    written (``atomic_dir``: a job killed halfway leaves no folder to be taken as done). Tiles
+    are read and computed one at a time. Returns the tables' final paths."""
     out_dir = Path(out_dir)
     written = []
     with atomic_dir(out_dir) as tmp:
         for tile_file in map(Path, tile_files):
-            table = tile_feature_table(read_parquet(tile_file), spec, features, threads=threads,
-                                       progress=progress, tile_file=tile_file)
+            table = table_of(read_parquet(tile_file), tile_file)
             write_feature_parquet(table, tmp / f"{tile_file.stem}.parquet")
             written.append(out_dir / f"{tile_file.stem}.parquet")
             if on_table is not None:

@@ -14,11 +14,16 @@ Each iteration:
    restarts, seeded per component); then, ``flow_steps`` times, each of its nodes takes the
    nearer value under the penalty of the cut, by a minimum s-t cut (``pcss.points.maxflow``,
    all components at once, in parallel groups), and the two values move to their sides' means.
-   The new components are the connected pieces of each side.
-2. **Merge.** Adjacent components whose merge lowers the energy, ½ λ w_AB > ½ n_A n_B /
+   The new components are the connected pieces of each side. A component whose cut left it
+   whole is saturated (not cut again until it changes), and so is one that is, to within
+   ``settle`` of its nodes, a component whose split was tried (what was cut off came back).
+2. **Isolate.** Nodes that pay more for their fidelity than for all their edges (outliers,
+   near neither of two values) become components of their own.
+3. **Merge.** Adjacent components whose merge lowers the energy, ½ λ w_AB > ½ n_A n_B /
    (n_A + n_B) ‖c_A − c_B‖², are merged, the largest gain first (rounds of disjoint pairs
    until none gains).
-3. Stop when the energy falls by less than ``tolerance`` (relative) or after ``max_iterations``.
+4. Stop when the energy falls by less than ``tolerance`` (relative) or after ``max_iterations``;
+   then ``swap_rounds`` rounds of swap moves place the boundaries between adjacent components.
 
 Deterministic: the same graph, features and seed give the same partition on any thread count.
 """
@@ -45,8 +50,6 @@ class CutPursuitConfig:
     max_iterations: int = 15
     tolerance: float = 1e-3
     swap_rounds: int = 2
-    patience: int = 0
-    isolate: bool = True
     settle: float = 0.02
     seed: int = 0
 
@@ -117,14 +120,12 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
     lam = float(config.reg_strength)
     comp = _union_find(n, u, v, np.zeros(n, np.int64), np.zeros(n, np.int64))
     best = energy(y, u, v, w, comp, lam)
-    iterations, stalled = 0, 0
+    iterations = 0
     record = (comp, np.zeros(int(comp.max()) + 1, bool))     # (labelling, saturated per component)
     for iterations in range(1, config.max_iterations + 1):
         split, record, attempted = _split(y, u, v, w, comp, lam, config, iterations,
                                           _saturated(comp, *record))
-        if config.isolate:
-            split = _isolate(y, u, v, w, split, lam)
-        merged = _merge(y, u, v, w, split, lam)
+        merged = _merge(y, u, v, w, _isolate(y, u, v, w, split, lam), lam)
         merged = _union_find(n, u, v, merged, merged)
         record = (merged, _saturated(merged, *record) | _settled(comp, merged, attempted, config.settle))
         current = energy(y, u, v, w, merged, lam)
@@ -133,8 +134,7 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
         gain = best[0] - current[0]
         if current[0] <= best[0]:
             comp, best = merged, current
-        stalled = stalled + 1 if gain <= config.tolerance * max(abs(best[0]), 1e-300) else 0
-        if stalled > config.patience:
+        if gain <= config.tolerance * max(abs(best[0]), 1e-300):
             break
     if config.swap_rounds:
         comp, best = _refine(y, u, v, w, comp, best, lam, config.swap_rounds)
@@ -159,7 +159,7 @@ def _split(y, u, v, w, comp, lam, config, iteration, saturated):
     side = np.zeros(n, np.int8)
     if active.any():
         first, head, sister, capacity = maxflow.csr_within(n, u, v, w, comp, active, 0.5 * lam)
-        for step in range(config.flow_steps):
+        for _ in range(config.flow_steps):
             groups_order, groups_start = _groups(order, starts, active, nb.get_num_threads())
             tr = _terminal(y, comp, h0, h1)
             maxflow.solve_groups(groups_order, groups_start, first, head, sister, capacity.copy(), tr, side)
@@ -401,18 +401,12 @@ def _union_find(n, u, v, label_a, label_b):
                 parent[b] = a
             else:
                 parent[a] = b
-    label = np.full(n, -1, np.int64)
-    out = np.empty(n, np.int64)
-    k = 0
     for i in range(n):
         r = i
         while parent[r] != r:
             r = parent[r]
-        if label[r] < 0:
-            label[r] = k
-            k += 1
-        out[i] = label[r]
-    return out
+        parent[i] = r
+    return _first_seen_order(parent)
 
 
 @nb.njit(**_JIT)
@@ -511,9 +505,7 @@ def _swap(y, u, v, w, comp, lam):
     (what the choice changes: their fidelity and the contour inside the pair; contours to
     other components are paid either way). Never raises the energy."""
     n, n_comp = len(y), int(comp.max()) + 1
-    cu, cv = comp[u], comp[v]
-    cut = cu != cv
-    a, b, wab = _reduce(np.minimum(cu[cut], cv[cut]), np.maximum(cu[cut], cv[cut]), w[cut], n_comp)
+    a, b, wab = _boundaries(u, v, w, comp, n_comp)
     if a.size == 0:
         return comp
     order = np.argsort(-wab, kind="stable")
@@ -548,10 +540,7 @@ def _merge(y, u, v, w, comp, lam):
     largest gain first)."""
     n_comp = int(comp.max()) + 1
     sums, counts = _sums(y, comp, n_comp)
-    cu, cv = comp[u], comp[v]
-    cut = cu != cv
-    a, b = np.minimum(cu[cut], cv[cut]), np.maximum(cu[cut], cv[cut])
-    a, b, wab = _reduce(a, b, w[cut], n_comp)
+    a, b, wab = _boundaries(u, v, w, comp, n_comp)
     root = np.arange(n_comp)
     while a.size:
         mean_a, mean_b = sums[a] / counts[a, None], sums[b] / counts[b, None]
@@ -574,6 +563,13 @@ def _merge(y, u, v, w, comp, lam):
         root = _flatten(root)
     root = _flatten(root)
     return _first_seen_order(root[comp])
+
+
+def _boundaries(u, v, w, comp, n_comp):
+    """The adjacent pairs of components (a < b) and the weight of the edges between them."""
+    cu, cv = comp[u], comp[v]
+    cut = cu != cv
+    return _reduce(np.minimum(cu[cut], cv[cut]), np.maximum(cu[cut], cv[cut]), w[cut], n_comp)
 
 
 def _reduce(a, b, w, n_comp):

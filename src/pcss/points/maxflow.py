@@ -29,34 +29,10 @@ _JIT = dict(cache=True, nogil=True)
 
 
 @nb.njit(**_JIT)
-def csr(n, tail, head_in):
-    """(first, head, sister, edge) of the arcs of undirected edges ``tail[e] - head_in[e]``:
-    both directions, sorted by tail (counting sort); ``edge[a]`` is the edge of arc ``a``."""
-    m = tail.size
-    first = np.zeros(n + 1, np.int64)
-    for e in range(m):
-        first[tail[e] + 1] += 1
-        first[head_in[e] + 1] += 1
-    for v in range(n):
-        first[v + 1] += first[v]
-    fill = first[:-1].copy()
-    head = np.empty(2 * m, np.int32)
-    sister = np.empty(2 * m, np.int32)
-    edge = np.empty(2 * m, np.int32)
-    for e in range(m):
-        u, v = tail[e], head_in[e]
-        a, b = fill[u], fill[v]
-        fill[u] += 1
-        fill[v] += 1
-        head[a], head[b] = v, u
-        sister[a], sister[b] = b, a
-        edge[a], edge[b] = e, e
-    return first, head, sister, edge
-
-
-@nb.njit(**_JIT)
 def csr_within(n, tail, head_in, weight, label, allowed, scale):
-    """(first, head, sister, capacity) as ``csr`` of the edges whose two ends share a label
+    """(first, head, sister, capacity): the arcs of the undirected edges ``tail[e] - head_in[e]``
+    in both directions, sorted by tail (a counting sort), ``sister[a]`` the reverse of arc ``a``;
+    only the edges whose two ends share a label
     ``l >= 0`` with ``allowed[l]``, each arc's capacity ``scale`` x its edge's weight: the
     sub-graphs of several components at once, without copying the edge list."""
     m = tail.size

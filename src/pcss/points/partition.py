@@ -26,9 +26,8 @@ import pyarrow as pa
 from scipy.spatial import cKDTree
 
 from pcss.features.sets import completeness_record, with_record
+from pcss.features.tiles import write_part
 from pcss.io import canonical
-from pcss.io.atomic import atomic_dir
-from pcss.io.parquet import read_parquet, write_feature_parquet
 from pcss.io.tiles import core_mask
 from pcss.points.cutpursuit import CutPursuitConfig, Partition, cut_pursuit, undirected_edges
 
@@ -75,8 +74,8 @@ class Voxels:
 def voxelise(xyz: np.ndarray, size: float, group: np.ndarray | None = None) -> Voxels:
     """Points to voxel nodes of ``size`` m (``size`` 0: one node per point). Points of
     different ``group`` (a tile's core and buffer) never share a node. Nodes are numbered in
-    Morton (z-curve) order, so that neighbours in space are near in memory: the minimum cuts
-    ran 25-30 % faster on a 1M-node graph than in the grid's row order."""
+    Morton (z-curve) order, so that neighbours in space are near in memory (the minimum cuts
+    and the neighbour searches walk the graph node by node)."""
     xyz = np.asarray(xyz, np.float64)
     if size <= 0 or len(xyz) == 0:
         nodes, of_point, counts = xyz.copy(), np.arange(len(xyz)), np.ones(len(xyz), np.int64)
@@ -240,19 +239,10 @@ def tile_superpoints(tile: pa.Table, config: PartitionConfig = PartitionConfig()
 def write_superpoint_part(tile_files: Iterable[str | Path], out_dir: str | Path,
                           config: PartitionConfig = PartitionConfig(), threads: int = 1,
                           on_table=None) -> list[Path]:
-    """The superpoint tables of a group of tiles (``pcss.io.tiles.tile_parts``), one
-    ``<tile stem>.parquet`` each, in the folder ``out_dir`` that appears only once all are
-    written (``atomic_dir``). One tile in memory at a time."""
-    out_dir = Path(out_dir)
-    written = []
-    with atomic_dir(out_dir) as tmp:
-        for tile_file in map(Path, tile_files):
-            table = tile_superpoints(read_parquet(tile_file), config, threads, tile_file)
-            write_feature_parquet(table, tmp / f"{tile_file.stem}.parquet")
-            written.append(out_dir / f"{tile_file.stem}.parquet")
-            if on_table is not None:
-                on_table(written[-1], table)
-    return written
+    """The superpoint tables of a group of tiles (``pcss.io.tiles.tile_parts``): the feature
+    jobs' ``write_part`` with ``tile_superpoints``."""
+    return write_part(tile_files, out_dir,
+                      lambda tile, tile_file: tile_superpoints(tile, config, threads, tile_file), on_table)
 
 
 def compile_kernels() -> None:

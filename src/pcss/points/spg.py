@@ -182,6 +182,3 @@ class SuperpointGraphNet(nn.Module):
             states.append(h)
         return self.classify(torch.cat(states, dim=1))
 
-
-def parameter_count(model: nn.Module) -> int:
-    return sum(p.numel() for p in model.parameters())

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
+from pcss.points.cutpursuit import undirected_edges
+
 EDGE_FEATURES = ("delta_mean_x", "delta_mean_y", "delta_mean_z", "delta_std_x", "delta_std_y",
                  "delta_std_z", "log_length_ratio", "log_surface_ratio", "log_volume_ratio",
                  "log_size_ratio", "centroid_dx", "centroid_dy", "centroid_dz")
@@ -62,10 +64,8 @@ def point_pairs(xyz: np.ndarray, adjacency: str = "delaunay", k: int = 10) -> tu
         a, b = np.repeat(np.arange(n), kk - 1), idx[:, 1:].ravel()
     else:
         raise ValueError(f"adjacency must be 'delaunay' or 'knn', not {adjacency!r}")
-    low, high = np.minimum(a, b), np.maximum(a, b)
-    keep = low != high
-    key = np.unique(low[keep] * n + high[keep])
-    return key // n, key % n
+    p, q, _ = undirected_edges(a, b, np.ones(len(a)), n)
+    return p, q
 
 
 def superpoint_shapes(xyz: np.ndarray, superpoint: np.ndarray, n_superpoints: int):
