@@ -464,6 +464,23 @@ def demo_deep(seed: int) -> dict:
     """tests/workflow/test_demo.py's deep floors: the demo's own six range trainings and three
     RandLA-Net subsets (config/config.yaml as shipped, the training seed and threads varied),
     run by snakemake in one work folder whose data stays (only the trainings rerun)."""
+    return _demo_over_majority(seed, {
+        **{n: f"results/range/metrics/synthetic_frames/test/w512-m50-features/{n}.json" for n in DEMO_NETWORKS},
+        **{s: f"results/points/metrics/synthetic_mls/test/{s}/randlanet.json" for s in DEMO_SUBSETS}})
+
+
+@case("demo_spg", {f"spg_{s}_over_majority": (0.1, ">") for s in DEMO_SUBSETS},
+      "majority class: 0.39 of the street's test points")
+def demo_spg(seed: int) -> dict:
+    """tests/workflow/test_demo.py's Superpoint Graph floors: the demo's three SPG subsets, the
+    training seed and threads varied (the partition and graphs stay: they do not depend on them)."""
+    return _demo_over_majority(seed, {f"spg_{s}": f"results/points/metrics/synthetic_mls/test/{s}/spg.json"
+                                      for s in DEMO_SUBSETS})
+
+
+def _demo_over_majority(seed: int, metrics: dict[str, str]) -> dict:
+    """OA minus the majority share of each metrics document, after snakemake made them in the
+    demo's work folder with training seed 1000 + ``seed`` (every torch training of the demo)."""
     import json
     import os
     import shutil
@@ -479,27 +496,26 @@ def demo_deep(seed: int) -> dict:
         _DEMO["dir"].mkdir(parents=True, exist_ok=True)
     work = _DEMO["dir"]
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    trainings = [config["range"], config["points"], *([config["points"]["networks"]["spg"]]
+                                                      if "spg" in config["points"]["networks"] else [])]
+    for training in trainings:
+        training.setdefault("training", {})["seed"] = 1000 + seed
     for stage in ("range", "points"):
         config[stage]["threads"] = threads
-        config[stage]["training"]["seed"] = 1000 + seed
     (work / "config.yaml").write_text(yaml.safe_dump(config))
     for stage in ("range", "points"):   # a checkpoint of another seed is refused, not resumed
         shutil.rmtree(work / "results" / stage / "checkpoints", ignore_errors=True)
-    range_metrics = {n: f"results/range/metrics/synthetic_frames/test/w512-m50-features/{n}.json" for n in DEMO_NETWORKS}
-    points_metrics = {s: f"results/points/metrics/synthetic_mls/test/{s}/randlanet.json" for s in DEMO_SUBSETS}
     cmd = [sys.executable, "-m", "snakemake", "--quiet", "all", "-s", str(REPO / "Snakefile"), "--directory", str(work),
-           "--configfile", str(work / "config.yaml"), "--cores", "2",
-           *range_metrics.values(), *points_metrics.values()]
+           "--configfile", str(work / "config.yaml"), "--cores", "2", *metrics.values()]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PCSS_")}
     done = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if done.returncode:
-        raise SystemExit(f"demo_deep: snakemake failed:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+        raise SystemExit(f"demo: snakemake failed:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
     got = {}
-    for name, rel in {**range_metrics, **points_metrics}.items():
+    for name, rel in metrics.items():
         doc = json.loads((work / rel).read_text())
         support = [doc["per_class"][c]["support"] for c in doc["class_names"]]
-        majority = max(support) / sum(support)
-        got[f"{name}_over_majority"] = doc["overall_accuracy"] - majority
+        got[f"{name}_over_majority"] = doc["overall_accuracy"] - max(support) / sum(support)
     return got
 
 

@@ -138,13 +138,22 @@ range:
 # 0.1; the reference's 0.01 needs thousands), and ENet's bounded class weights 1 / ln(1.02 + f)
 # in place of Open3D-ML's 1 / (f + 0.02) (up to 40x here: in 120 steps the xyz-only model then
 # labelled the road as the rare sidewalk, OA 0.28 against the majority class's 0.39; with
-# inverse_log 0.74, its mIoU and mean accuracy higher too). Tables 4.1 (this dataset in
-# Toronto-3D's layout) and 4.2 (SPG: published values, "not run") and Figure 4.5 go to
+# inverse_log 0.74, its mIoU and mean accuracy higher too).
+# Superpoint Graph on the same subsets, at its reference's widths: 0.1 m voxels (0.05) and
+# reg_strength 0.1 (the outdoor 0.8), chosen on the training split alone (at 0.8 the clean
+# synthetic street is cut into 49 superpoints, oracle OA 0.931, too few for a validation region
+# to hold whole ones; at 0.1 into 280, 0.963; at 0.03 into 1,009, 0.966, for 3.5x the
+# superpoints to embed), 60 epochs of one step of two graphs (500), 3 test draws averaged (10).
+# Tables 4.1 / 4.2 (this dataset in Toronto-3D's layout) and Figures 4.5 / 4.6 go to
 # results/report/chapter4/synthetic_mls/.
 points:
   threads: 1
   networks:
     randlanet: {dims: [8, 16, 32, 64, 128], bn_momentum: 0.1}
+    spg:
+      partition: {voxel: 0.1, reg_strength: 0.1}
+      sampling: {test_samples: 3}
+      training: {epochs: 60}
   sampling: {num_points: 4096, grid: 0.1}
   training: {epochs: 12, steps_per_epoch: 10, optimizer: adam, lr: 0.01, lr_decay: 0.95}
   batch_size: 4

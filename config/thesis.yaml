@@ -202,8 +202,14 @@ range:
 # tenth of the training split along its main axis, 5 m from any training point, validates.
 # Each patch is centred and scaled as Open3D-ML's Toronto-3D configuration does
 # (pcss.points.data.patch_coordinates).
+# Superpoint Graph on the same subsets (Tables 4.2 / 4.4 / 4.6, Figures 4.6 / 4.8 / 4.10): the
+# thesis's training (500 epochs of 1 iteration, learning rate 0.01, batch 2) with the reference's
+# lr steps and clipping, and its outdoor (Semantic3D) partition: 0.05 m voxels, reg_strength 0.8
+# (networks/spg defaults, pcss/data/schemas/points.schema.yaml). Each split is partitioned once,
+# tile by tile, for every subset.
 points:
   threads: 4
+  networks: {randlanet: {}, spg: {}}
   experiments:
     toronto3d: {train: [train], test: test, subsets: [T1, T2, T3, T4, T5, T6, T7, T8, T9, T10]}
     sztaki_citymls: {train: [train], val: val, test: test, subsets: [S1, S2, S3, S4, S5]}

@@ -238,9 +238,14 @@ def test_thesis_config_dry_run_lists_the_full_dag_without_data_or_network(tmp_pa
     chapter3 = dict(re.findall(r"^(range_images|train_range|evaluate_range|chapter3_report)\s+(\d+)$",
                                result.stdout, re.M))
     assert chapter3 == {"range_images": "25", "train_range": "84", "evaluate_range": "84", "chapter3_report": "2"}
-    # Chapter 4's RandLA-Net: one model per subset (Toronto-3D 10, SZTAKI-CityMLS 5, Paris-CARLA-3D 10)
-    chapter4 = dict(re.findall(r"^(train_points|evaluate_points|chapter4_report)\s+(\d+)$", result.stdout, re.M))
-    assert chapter4 == {"train_points": "25", "evaluate_points": "25", "chapter4_report": "3"}
+    # Chapter 4's RandLA-Net and Superpoint Graph: one model each per subset (Toronto-3D 10,
+    # SZTAKI-CityMLS 5, Paris-CARLA-3D 10); SPG's graph of each split it reads (7: train and
+    # test, SZTAKI's val too), whose partition jobs come after the conversion checkpoint (their
+    # tile groups are known only then)
+    chapter4 = dict(re.findall(r"^(train_points|evaluate_points|train_spg|evaluate_spg|superpoint_graph|"
+                               r"chapter4_report)\s+(\d+)$", result.stdout, re.M))
+    assert chapter4 == {"train_points": "25", "evaluate_points": "25", "train_spg": "25", "evaluate_spg": "25",
+                        "superpoint_graph": "7", "chapter4_report": "3"}
     # Chapter 2: one job per (experiment, classifier) trains at its five supports and scores on
     # its test areas (18 experiments x 8 classifiers), in one rule per layout of supports and test
     # areas: 144 jobs where one per model and one per evaluation made 672 + 912 (issue 25)
@@ -256,7 +261,7 @@ def test_thesis_config_dry_run_lists_the_full_dag_without_data_or_network(tmp_pa
     assert sorted(report) == ["chapter2_report", "chapter2_report_dublin_city",
                               "chapter2_report_oakland", "chapter2_report_vaihingen"], report
     total = re.findall(r"^total\s+(\d+)$", result.stdout, re.M)
-    assert total and int(total[0]) == 575, total     # 2,148 before issue 25
+    assert total and int(total[0]) == 632, total     # 2,148 before issue 25; 575 before Superpoint Graph
     assert not (tmp_path / "resources").exists()
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pcss.errors import CloudFormatError
-from pcss.points.spg_data import (class_histograms, edge_statistics, read_graph, sample_superpoints,
-                                  standardise, write_graph)
+from pcss.points.spg_data import (Members, augment, class_histograms, edge_statistics, read_graph,
+                                  sample_superpoints, standardise, write_graph)
 from pcss.points.superedges import superedges
 
 
@@ -19,7 +19,8 @@ def _graph(rng):
     edges = superedges(xyz, sp, adjacency="knn")
     arrays = {"superpoint": sp, "size": edges.size.astype(np.int64), "centroid": edges.centroid,
               "histogram": class_histograms(sp, labels, 3, 2), "source": edges.source,
-              "target": edges.target, "edge_features": edges.features}
+              "target": edges.target, "edge_features": edges.features, "tiles": np.array(["0_0", "1_0"]),
+              "tile_points": np.array([300, 300]), "class_names": np.array(["ground", "facade"])}
     return xyz, arrays
 
 
@@ -38,6 +39,8 @@ def test_a_graph_file_reads_back_as_written_without_pickles(tmp_path):
     (lambda a: a.update(target=a["target"][:-1]), "disagree on the number of superedges"),
     (lambda a: a.update(source=a["source"] + 10), "'source' holds ids outside"),
     (lambda a: a.update(centroid=a["centroid"].astype(np.int64)), "'centroid' is int64"),
+    (lambda a: a.update(tile_points=np.array([300, 299])), "'tile_points' do not count"),
+    (lambda a: a.update(class_names=np.array(["ground"])), "2 columns for 1 class names"),
 ])
 def test_a_bad_graph_is_neither_written_nor_read(tmp_path, spoil, words):
     _, arrays = _graph(np.random.default_rng(1))
@@ -67,15 +70,31 @@ def test_inputs_are_centred_scaled_and_repeatable_at_test_time():
                           rng.uniform(20, 21, size=(10, 3))])
     sp = np.repeat([0, 1, 2], [500, 60, 10])
     rgb = rng.uniform(0, 1, size=(len(xyz), 3))
-    inputs, diameters, counts = sample_superpoints(xyz, rgb, sp, np.array([0, 1, 2]), points=128, min_points=40)
+    inputs, diameters, counts = sample_superpoints(xyz, rgb, Members.of(sp), np.array([0, 1, 2]), points=128,
+                                                   min_points=40)
     assert inputs.shape == (3, 6, 128) and counts.tolist() == [500, 60, 10]
     np.testing.assert_allclose(inputs[:2, :3].mean(axis=2), 0, atol=1e-6)
     assert np.all(np.abs(inputs[:2, :3]) <= 1.0) and 3.5 < diameters[0] <= 4.0 and diameters[1] <= 0.5
     assert np.all(inputs[2] == 0) and diameters[2] == 0                 # under min_points: zeros
-    again, _, _ = sample_superpoints(xyz, rgb, sp, np.array([1, 0]), points=128)
+    again, _, _ = sample_superpoints(xyz, rgb, Members.of(sp), np.array([1, 0]), points=128)
     np.testing.assert_array_equal(again[0], inputs[1])                   # seeded by the superpoint id
-    drawn, _, _ = sample_superpoints(xyz, rgb, sp, np.array([0]), rng=np.random.default_rng(9))
+    drawn, _, _ = sample_superpoints(xyz, rgb, Members.of(sp), np.array([0]), rng=np.random.default_rng(9))
     assert not np.array_equal(drawn[0], inputs[0])
+
+
+def test_augmentation_turns_each_superpoint_about_z_and_jitters_within_the_clip():
+    rng = np.random.default_rng(5)
+    xyz = rng.uniform(0, 1, size=(300, 3))
+    sp = np.repeat([0, 1, 2], [150, 130, 20])
+    inputs, _, counts = sample_superpoints(xyz, xyz[:, :1], Members.of(sp), np.arange(3))
+    turned = augment(inputs.copy(), counts, np.random.default_rng(1), jitter=0.0)
+    np.testing.assert_allclose(np.hypot(turned[:2, 0], turned[:2, 1]), np.hypot(inputs[:2, 0], inputs[:2, 1]),
+                               atol=1e-6)                                  # a rotation about z
+    np.testing.assert_array_equal(turned[:, 2:], inputs[:, 2:])           # z and the channels kept
+    assert not np.allclose(turned[0, 0], inputs[0, 0])
+    shaken = augment(inputs.copy(), counts, np.random.default_rng(2), rotate=False)
+    assert 0 < np.abs(shaken[:2] - inputs[:2]).max() <= 0.05 + 1e-6
+    assert np.all(shaken[2] == 0)                                          # too small: still zeros
 
 
 def test_edge_features_are_standardised_with_the_training_statistics():

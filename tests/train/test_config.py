@@ -31,10 +31,30 @@ def test_a_typo_is_a_config_error_naming_the_key():
     ("lr", float("nan")), ("momentum", 1.0), ("weight_decay", -1), ("lr_decay", 0), ("lr_decay", 1.5),
     ("batch_size", 0), ("steps_per_epoch", 0), ("seed", -1), ("device", "gpu"), ("device", "cuda:x"),
     ("amp", "yes"), ("grad_clip", 0), ("num_workers", -1), ("threads", 0), ("lr", "0.001"),
+    ("lr_steps", [3, 2]), ("lr_steps", [0]), ("lr_steps", [2, 2]), ("lr_steps", 5), ("lr_steps", [1.5]),
+    ("grad_clip_value", 0), ("grad_clip_value", float("inf")),
 ])
 def test_bad_values_are_config_errors_naming_the_key(key, value):
     with pytest.raises(ConfigError, match=f"training setting '{key}'"):
         TrainConfig.from_dict({key: value})
+
+
+def test_a_step_schedule_multiplies_the_rate_after_each_step_and_clipping_is_element_wise():
+    from pcss.train.loop import _scheduler
+
+    config = TrainConfig(lr=0.01, lr_decay=0.7, lr_steps=[2, 3], optimizer="adam", grad_clip_value=0.5)
+    assert config.lr_steps == (2, 3) and TrainConfig.from_dict(config.to_dict()) == config
+    param = torch.nn.Parameter(torch.zeros(3))
+    optimizer = torch.optim.Adam([param], lr=config.lr)
+    scheduler = _scheduler(optimizer, config)
+    rates = []
+    for _ in range(5):                      # fit steps the schedule after every epoch
+        rates.append(optimizer.param_groups[0]["lr"])
+        optimizer.step()
+        scheduler.step()
+    assert rates == pytest.approx([0.01, 0.01, 0.007, 0.0049, 0.0049])
+    exponential = _scheduler(torch.optim.SGD([param], lr=1.0), TrainConfig(lr=1.0, lr_decay=0.5))
+    assert isinstance(exponential, torch.optim.lr_scheduler.ExponentialLR)
 
 
 def test_pick_device():

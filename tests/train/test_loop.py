@@ -296,3 +296,18 @@ def test_the_mixed_precision_path_trains_and_resumes(bands, net, tmp_path, monke
     assert all(np.isfinite(e["train_loss"]) for e in resumed.epochs)
     scaler = torch.load(first.last_checkpoint, weights_only=True)["scaler"]
     assert bool(scaler) == (dtype == torch.float16)
+
+
+def test_element_wise_clipping_bounds_every_gradient_entry(bands, net, tmp_path):
+    """SGD at lr 1 without momentum moves each parameter by its gradient: with grad_clip_value
+    0.01 no entry moves by more, where the unclipped step moves some by far more."""
+    def moved(**clip):
+        torch.manual_seed(0)
+        model = net()
+        before = {k: v.detach().clone() for k, v in model.named_parameters()}
+        train(model, bands(8), None, tmp_path / str(clip), epochs=1, optimizer="sgd", lr=1.0, momentum=0.0,
+              batch_size=8, loss=lambda logits, target: 1000 * ce(logits, target), **clip)
+        return max(float((p.detach() - before[k]).abs().max()) for k, p in model.named_parameters())
+
+    assert moved() > 0.1
+    assert moved(grad_clip_value=0.01) <= 0.01 + 1e-7

@@ -107,8 +107,12 @@ def test_a_models_neighbourhood_must_read_and_stay_bounded(spec, words):
 
 
 def test_every_training_setting_is_in_the_sidecar_schema():
+    """Every setting is known; those added after models were published (Superpoint Graph's step
+    schedule and element-wise clipping) are optional, so that those models still load."""
     training = load_schema("torch_model")["properties"]["training"]
-    assert set(training["properties"]) == set(training["required"]) == {f.name for f in dataclasses.fields(TrainConfig)}
+    fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    assert set(training["properties"]) == fields
+    assert set(training["required"]) == fields - {"lr_steps", "grad_clip_value"}
 
 
 def test_a_kinds_schema_adds_its_keys_to_every_torch_models():

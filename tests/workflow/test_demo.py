@@ -198,7 +198,31 @@ def test_demo_trains_randlanet_per_subset_and_writes_chapter4(demo_run):
         assert doc["overall_accuracy"] > majority + 0.1, (subset, doc["overall_accuracy"], majority)
         assert doc["run"]["stage"] == "points" and doc["points"] == sum(support)
     report = demo_run / "results" / "report" / "chapter4" / "synthetic_mls"
-    for stem in ("table_4_1", "table_4_2", "figure_4_5"):
+    for stem in ("table_4_1", "table_4_2", "figure_4_5", "figure_4_6"):
         assert any(report.glob(f"{stem}.*")), stem
-    assert "not run" in (report / "table_4_2.csv").read_text()
     assert (report / "index.md").is_file()
+
+
+@pytest.mark.slow
+def test_demo_trains_superpoint_graph_per_subset_on_one_partition(demo_run):
+    """Superpoint Graph at demo size: each split partitioned once for the three subsets, each
+    model beating the majority class on every test point; Table 4.2 holds the run's rows."""
+    import json
+
+    import numpy as np
+
+    results = demo_run / "results"
+    graph = np.load(results / "superpoints" / "synthetic_mls" / "test" / "graph.npz", allow_pickle=False)
+    assert len(graph["size"]) > 10 and graph["size"].sum() == len(graph["superpoint"])
+    # OA minus the majority share (0.39), the config's seed on 1 thread: D1 +0.57, D3 +0.54,
+    # D9 +0.56 (their spread over seeds and threads: benchmarks/threshold_spread.py demo_spg)
+    for subset in ("D1", "D3", "D9"):
+        doc = json.loads((results / "points" / "metrics" / "synthetic_mls" / "test" / subset / "spg.json").read_text())
+        support = [doc["per_class"][c]["support"] for c in doc["class_names"]]
+        majority = max(support) / sum(support)
+        assert doc["overall_accuracy"] > majority + 0.1, (subset, doc["overall_accuracy"], majority)
+        assert doc["run"]["method"] == "spg" and doc["points"] == sum(support)
+        assert doc["test_pass"]["superpoints"] == len(graph["size"])
+        assert doc["overall_accuracy"] <= doc["test_pass"]["oracle_oa"] + 1e-9     # no better than its partition
+    table = (results / "report" / "chapter4" / "synthetic_mls" / "table_4_2.csv").read_text()
+    assert "D_9" in table or "D9" in table

@@ -67,6 +67,11 @@ POINTS_MODEL = "results/points/models/{dataset}/{subset}/{network}"   # + .safet
 POINTS_CHECKPOINTS = "results/points/checkpoints/{dataset}/{subset}/{network}"
 POINTS_METRICS = "results/points/metrics/{dataset}/{split}/{subset}/{network}.json"
 POINTS_RENDER = "results/points/renders/{dataset}/{split}/{subset}/{network}.npz"
+# Superpoint Graph: a split's partition (a folder of superpoint tables per group of tiles, as the
+# feature jobs') and its graph; the models, metrics and renders are POINTS_* with network spg
+SUPERPOINTS = "results/superpoints/{dataset}/{split}"
+SUPERPOINT_PART = f"{SUPERPOINTS}/part{{part}}"
+SPG_GRAPH = f"{SUPERPOINTS}/graph.npz"
 CHAPTER4 = "results/report/chapter4"
 
 DEFAULT_TARGETS = [f"{SUMMARY}.csv", f"{SUMMARY}.md"]

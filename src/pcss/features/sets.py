@@ -37,7 +37,7 @@ RECORD = "completeness"
 RECORD_VERSION = 1
 # The tile columns the fingerprint covers: the coordinates and each point's index in the source.
 FINGERPRINT_COLUMNS = ("x", "y", "z", "point_index")
-REDO = ("delete the feature table and rerun (in the workflow, delete the part folder that holds it: "
+REDO = ("delete the {what} and rerun (in the workflow, delete the part folder that holds it: "
         "the workflow recomputes the folder)")
 # The record's shape (a table's metadata is read as untrusted input: pcss.io.own_metadata).
 _RECORD_SHAPE = fields({"complete": boolean, "version": integer(1),
@@ -81,14 +81,14 @@ def record_of(meta: Mapping[str, Any]) -> dict[str, Any] | None:
 
 def check_record(features: str | Path | None, record: Mapping[str, Any] | None, tile: str | Path | None,
                  *, tile_rows: int, table_rows: int, fingerprint: str | None = None,
-                 spec: str | None = None) -> None:
+                 spec: str | None = None, what: str = "feature table") -> None:
     """CloudFormatError (naming the feature table and the tile) unless ``record`` says the
     table is complete and was computed from this tile: the tile's file name, its ``tile_rows``,
     the table's own ``table_rows``; its points (``fingerprint``) and the ``spec`` where given."""
-    where = f"feature table of tile {tile if tile is not None else '<in-memory tile>'}: "
+    where = f"{what} of tile {tile if tile is not None else '<in-memory tile>'}: "
 
     def refuse(problem: str) -> None:
-        raise CloudFormatError(features, f"{where}{problem}; {REDO}")
+        raise CloudFormatError(features, f"{where}{problem}; {REDO.format(what=what)}")
 
     if record is None:
         refuse("it has no completeness record (it was written by a pcss from before feature tables "

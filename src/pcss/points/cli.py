@@ -1,4 +1,4 @@
-"""``pcss predict MODEL IN OUT`` with a RandLA-Net model (Chapter 4).
+"""``pcss predict MODEL IN OUT`` with a RandLA-Net or a Superpoint Graph model (Chapter 4).
 
     pcss predict results/points/models/toronto3d/T8/randlanet.safetensors my_street.laz labelled.laz
 
@@ -27,7 +27,12 @@ box, as in training, so the network sees shapes, never where they lie. Where tha
 file far from the training area), x and y are taken relative to the cloud's own minimum (whole
 metres) instead, to keep float32 precision (the network sees x, y only relative to its patch).
 
-The inputs are made by ``pcss.points.apply.model_cloud``. The test pass is the evaluation's
+A Superpoint Graph model (``"kind": "superpoint graph"``, ``pcss.points.spg_jobs``) partitions
+IN whole with the partition settings of its training (its sidecar's ``partition``), links the
+superpoints as its training graphs were (``adjacency``), and gives each point its superpoint's
+class (the logits averaged over the sidecar's ``test_samples`` draws, as the evaluation does).
+
+The inputs are made by ``pcss.points.apply.model_cloud``. RandLA-Net's test pass is the evaluation's
 (``pcss.points.data.predict_split``): grid sub-sampling,
 the spatially regular sampler, probabilities voted over passes until every point has been seen,
 then every original point labelled from its nearest sub-sampled point. OUT:
@@ -81,7 +86,10 @@ def run_predict_points(args: argparse.Namespace) -> None:
     from pcss.points.apply import model_cloud, with_labels
     from pcss.points.data import PassProgress, predict_split
     from pcss.points.jobs import load_point_model
+    from pcss.points.spg_jobs import SIDECAR_KIND as SPG_KIND
+    from pcss.points.spg_jobs import label_cloud, load_spg_model
     from pcss.train import pick_device
+    from pcss.train.model_files import ModelFileError, read_sidecar
 
     logging.basicConfig(level=logging.WARNING)
     sidecar_file = Path(args.model).with_suffix(".json")
@@ -89,7 +97,11 @@ def run_predict_points(args: argparse.Namespace) -> None:
     options = {k: getattr(args, k, None) or POINT_DEFAULTS[k] for k in POINT_OPTIONS}
     device = pick_device(options["device"])
     factor = unit_factor(args.unit, args.to_metres)
-    model, sidecar = _load(args.model, load_point_model)
+    try:
+        spg = read_sidecar(args.model).get("kind") == SPG_KIND
+    except ModelFileError as exc:
+        raise ConfigError(str(exc)) from None
+    model, sidecar = _load(args.model, load_spg_model if spg else load_point_model)
     if args.threads:
         torch.set_num_threads(args.threads)
     table = io.read(args.input, args.format)
@@ -108,10 +120,16 @@ def run_predict_points(args: argparse.Namespace) -> None:
                                colours=options["colours"], source=args.input)
     for note in notes:
         print(f"pcss predict: note: {note}", file=sys.stderr)
-    cfg = _sampling(sidecar, args.threads)
     start = time.perf_counter()
-    with PassProgress(cfg.threshold) as progress:
-        labels, info = predict_split(model, cloud, cfg, device=device, progress=progress)
+    if spg:
+        labels, info = label_cloud(model, sidecar, cloud, threads=args.threads or 1, device=device)
+        how = (f"{info['superpoints']} superpoints and {info['superedges']} superedges, "
+               f"{info['draws']} draws")
+    else:
+        cfg = _sampling(sidecar, args.threads)
+        with PassProgress(cfg.threshold) as progress:
+            labels, info = predict_split(model, cloud, cfg, device=device, progress=progress)
+        how = f"{info['passes']} passes over {info['subsampled_points']} grid-subsampled points"
     seconds = time.perf_counter() - start
     column = "class" if las_out else args.column
     out = with_labels(table, labels, column, names, {
@@ -125,8 +143,7 @@ def run_predict_points(args: argparse.Namespace) -> None:
     counts = np.bincount(labels, minlength=len(names))
     classes = ", ".join(f"{i} {n} ({c})" for i, (n, c) in enumerate(zip(names, counts)))
     print(f"{args.output}: {info['points']} points labelled by {sidecar['architecture']['network']} "
-          f"{sidecar.get('subset_label') or sidecar.get('subset') or ''} in {info['passes']} passes over "
-          f"{info['subsampled_points']} grid-subsampled points ({device}, {seconds:.1f} s); "
+          f"{sidecar.get('subset_label') or sidecar.get('subset') or ''} ({how}; {device}, {seconds:.1f} s); "
           f"{'classification' if las_out else column} = class index: {classes}")
 
 

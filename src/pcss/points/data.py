@@ -111,6 +111,15 @@ def read_split(subset_dir: str | Path, label: str = "class") -> Cloud:
                  [float(v) for v in offset], str(subset_dir))
 
 
+def split_tiles(subset_dir: str | Path) -> list[str]:
+    """The tile ids (file stems) of a subset's split directory, in ``read_split``'s order."""
+    manifest_path = Path(subset_dir) / "manifest.json"
+    try:
+        return [Path(entry["tile"]).stem for entry in json.loads(manifest_path.read_text())["tiles"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CloudFormatError(manifest_path, f"not a readable subset manifest ({exc})") from None
+
+
 def _resolve(path: str, manifest: Path) -> Path:
     p = Path(path)
     return p if p.is_absolute() or p.exists() else manifest.parent / p.name
@@ -132,13 +141,19 @@ class FeatureScaling:
     std: tuple[float, ...]             # 1 for a column fed as stored
 
     @classmethod
-    def fit(cls, clouds: Sequence[Cloud]) -> "FeatureScaling":
+    def fit(cls, clouds: Sequence[Cloud], as_stored: Sequence[str] = AS_STORED,
+            fixed: Mapping[str, tuple[float, float]] | None = None) -> "FeatureScaling":
+        """Standardise every column but those ``as_stored`` (mean 0, std 1) and those with a
+        ``fixed`` (mean, std); a constant column gets std 1."""
         columns = list(clouds[0].columns)
         values = np.concatenate([c.features for c in clouds]).astype(np.float64)
         mean, std = values.mean(axis=0) if len(values) else 0.0, values.std(axis=0) if len(values) else 1.0
-        stored = np.array([c in AS_STORED for c in columns], bool)
+        stored = np.array([c in as_stored for c in columns], bool)
         mean = np.where(stored, 0.0, mean)
         std = np.where(stored | ~(np.asarray(std) > 0), 1.0, std)
+        fixed = fixed or {}
+        mean = [fixed[c][0] if c in fixed else m for c, m in zip(columns, np.broadcast_to(mean, len(columns)))]
+        std = [fixed[c][1] if c in fixed else v for c, v in zip(columns, np.broadcast_to(std, len(columns)))]
         return cls(tuple(columns), tuple(float(v) for v in mean), tuple(float(v) for v in std))
 
     def apply(self, cloud: Cloud) -> Cloud:

@@ -78,7 +78,7 @@ def train_randlanet(train_dirs: Sequence[str | Path], model_path: str | Path, se
     weights = class_weights(counts, settings["class_weights"], eps=settings["class_weight_eps"])
     train_cfg = training_config(settings["training"], threads)
     items = train_cfg.steps_per_epoch * train_cfg.batch_size if train_cfg.steps_per_epoch else len(subs)
-    shares = _items_per_cloud(items, [len(s.xyz) for s in subs])
+    shares = items_per_cloud(items, [len(s.xyz) for s in subs])
     seed = int(settings["seed"])
     data = ConcatDataset([TrainingSamples(s, n, cfg, seed=seed + i) for i, (s, n) in enumerate(zip(subs, shares)) if n])
     val_data = ValidationSamples(subsample(val_cloud, cfg), cfg, seed=derive_seed(seed, "validation"))
@@ -122,8 +122,8 @@ def _same_columns(clouds: Sequence[Cloud]) -> None:
                              f"{first.source}'s {first.columns} {first.class_names}")
 
 
-def _items_per_cloud(items: int, sizes: Sequence[int]) -> list[int]:
-    """Items per epoch spread over the clouds by their size (largest remainders), each >= 0."""
+def items_per_cloud(items: int, sizes: Sequence[int]) -> list[int]:
+    """Items per epoch spread over the clouds (or graphs) by their size (largest remainders), each >= 0."""
     raw = np.asarray(sizes, float) / max(sum(sizes), 1) * items
     out = np.floor(raw).astype(int)
     for i in np.argsort(out - raw)[: items - out.sum()]:

@@ -24,6 +24,11 @@ from pcss.schema import fill_defaults, load_schema, validated
 from pcss.train import TrainConfig
 
 LAYOUTS = ("toronto3d", "sztaki_citymls", "paris_carla3d")
+SPG = "spg"
+# Superpoint Graph's training (the reference's learning/main.py, Semantic3D; the thesis's 500
+# epochs of 1 iteration at 0.01): the config's networks/spg/training replaces keys of it.
+SPG_TRAINING = {"epochs": 500, "steps_per_epoch": 1, "optimizer": "adam", "lr": 0.01, "lr_decay": 0.7,
+                "lr_steps": [350, 400, 450], "grad_clip_value": 1.0}
 DEFAULT_LAYOUT = "toronto3d"
 
 
@@ -51,12 +56,19 @@ class PointsPlan:
         self.where = where
         self.section: dict[str, Any] = section or {}
         self.experiments: dict[str, PointsExperiment] = {}
+        self.networks: dict[str, dict[str, Any]] = {}
         if not section:
             return
         self.networks = {name: dict(opts or {}) for name, opts in section["networks"].items()}
         self.sampling = self._sampling(section["sampling"])
         self.train_config = self._train_config({"seed": config.get("seed", 0), **section["training"],
                                                 "batch_size": section["batch_size"]})
+        self.spg_train_config = None
+        if SPG in self.networks:
+            spg = self.networks[SPG]
+            self.spg_train_config = self._train_config({**SPG_TRAINING, "seed": config.get("seed", 0),
+                                                        **spg["training"], "batch_size": spg["batch_size"]},
+                                                       f"networks/{SPG}/training")
         for name, exp in section["experiments"].items():
             self.experiments[name] = self._experiment(name, exp, rankings or {})
 
@@ -74,11 +86,11 @@ class PointsPlan:
                                                    f"{cfg.k} at the last layer; at least {cfg.min_points()}")
         return cfg
 
-    def _train_config(self, training: Mapping[str, Any]) -> TrainConfig:
+    def _train_config(self, training: Mapping[str, Any], key: str = "training") -> TrainConfig:
         try:
             return TrainConfig.from_dict(training)
         except (ConfigError, TypeError, ValueError) as exc:
-            raise self._err("training", str(exc)) from None
+            raise self._err(key, str(exc)) from None
 
     def _experiment(self, name: str, exp: Mapping[str, Any], rankings) -> PointsExperiment:
         key = f"experiments/{name}"
@@ -116,8 +128,27 @@ class PointsPlan:
     def report_cells(self) -> list[tuple[str, str]]:
         return [(e.dataset, e.report) for e in self.experiments.values() if e.report]
 
+    def graph_splits(self) -> list[tuple[str, str]]:
+        """Every (dataset, split) Superpoint Graph partitions: its experiments' training,
+        validation and test splits."""
+        if SPG not in self.networks:
+            return []
+        return sorted({(e.dataset, s) for e in self.experiments.values()
+                       for s in (*e.train, *([e.val] if e.val else []), e.test)})
+
+    def partition_settings(self) -> dict[str, Any]:
+        """The partition's settings (pcss.points.partition.PartitionConfig.from_dict's keys)."""
+        return dict(self.networks[SPG]["partition"])
+
+    def graph_settings(self) -> dict[str, Any]:
+        """The graph's: the adjacency of superpoints, on the points voxelised and linked as the partition's."""
+        spg = self.networks[SPG]
+        return {"adjacency": spg["adjacency"], "voxel": spg["partition"]["voxel"], "k": spg["partition"]["k_adjacency"]}
+
     def train_params(self, dataset: str, subset: str, network: str) -> dict[str, Any]:
         """What one training job depends on (and nothing else, so a change reruns only it)."""
+        if network == SPG:
+            return self._spg_params(dataset, subset)
         exp, sec = self.experiments[dataset], self.section
         return {"network": network, "network_options": dict(self.networks[network]), "subset": subset,
                 "subset_label": subset_label(subset), "neighbourhood": exp.neighbourhood,
@@ -125,6 +156,16 @@ class PointsPlan:
                 "class_weights": sec["class_weights"], "class_weight_eps": sec["class_weight_eps"],
                 "val_fraction": exp.val_fraction, "val_buffer": exp.val_buffer,
                 "seed": self.train_config.seed}
+
+
+    def _spg_params(self, dataset: str, subset: str) -> dict[str, Any]:
+        exp, spg = self.experiments[dataset], self.networks[SPG]
+        return {"network": SPG, "network_options": {"iterations": spg["iterations"]}, "subset": subset,
+                "subset_label": subset_label(subset), "neighbourhood": exp.neighbourhood,
+                "partition": self.partition_settings(), "adjacency": spg["adjacency"],
+                "sampling": dict(spg["sampling"]), "training": self.spg_train_config.to_dict(),
+                "class_weights": spg["class_weights"], "class_weight_eps": self.section["class_weight_eps"],
+                "val_fraction": exp.val_fraction, "val_buffer": exp.val_buffer, "seed": self.spg_train_config.seed}
 
 
 def subset_label(name: str) -> str:

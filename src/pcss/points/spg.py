@@ -29,6 +29,9 @@ from torch import nn
 from torch.nn import functional as F
 
 
+EVAL_CHUNK = 4096     # superpoints per embedding call in eval (about 0.5 GB of activations)
+
+
 @dataclass(frozen=True)
 class SpgConfig:
     """The reference's defaults (Semantic3D): 11 point channels, 13 edge features, 8 classes."""
@@ -167,18 +170,25 @@ class SuperpointGraphNet(nn.Module):
         self.classify = nn.Linear(config.state * (config.iterations + 1), config.classes)
 
     def forward(self, points: torch.Tensor, diameter: torch.Tensor, counts: torch.Tensor,
-                source: torch.Tensor, target: torch.Tensor, edge_features: torch.Tensor) -> torch.Tensor:
+                source: torch.Tensor, target: torch.Tensor, edge_features: torch.Tensor,
+                expand: torch.Tensor | None = None) -> torch.Tensor:
         """Logits (S, classes) of S superpoints: ``points`` (S, in_features, P) sampled from
         each, ``diameter`` (S,), ``counts`` (S,) their point counts (below ``min_points``: zero
-        embedding), superedges ``source[e] -> target[e]`` with ``edge_features`` (E, 13)."""
-        valid = counts >= self.config.min_points
+        embedding), superedges ``source[e] -> target[e]`` with ``edge_features`` (E, 13).
+        With ``expand`` (a superpoint per point), the logits of those points instead."""
+        valid = torch.nonzero(counts >= self.config.min_points).flatten()
         h = torch.zeros(points.shape[0], self.config.state, device=points.device, dtype=points.dtype)
-        if bool(valid.any()):
-            h[valid] = self.embed(points[valid], diameter[valid])
+        # eval: the embedding in chunks of superpoints (independent in eval), to bound the memory
+        # of a whole graph's pass; training batches are bounded by the graph sampling
+        step = len(valid) if self.training or len(valid) == 0 else EVAL_CHUNK
+        for start in range(0, len(valid), max(step, 1)):
+            chunk = valid[start:start + step]
+            h[chunk] = self.embed(points[chunk], diameter[chunk]).to(h.dtype)
         weight = self.filters(edge_features) if edge_features.shape[0] else edge_features.new_zeros(0, self.config.state)
         states = [h]
         for _ in range(self.config.iterations):
             h = self.cell(mean_messages(h, source, target, weight), h)
             states.append(h)
-        return self.classify(torch.cat(states, dim=1))
+        logits = self.classify(torch.cat(states, dim=1))
+        return logits if expand is None else logits.index_select(0, expand)
 

@@ -19,6 +19,7 @@ that a test pass is repeatable.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -29,7 +30,8 @@ from pcss.io.atomic import atomic_path
 
 GRAPH_ARRAYS = {"superpoint": (np.integer, 1), "size": (np.integer, 1), "centroid": (np.floating, 2),
                 "histogram": (np.integer, 2), "source": (np.integer, 1), "target": (np.integer, 1),
-                "edge_features": (np.floating, 2)}
+                "edge_features": (np.floating, 2), "tiles": (np.str_, 1), "tile_points": (np.integer, 1),
+                "class_names": (np.str_, 1)}
 
 
 def class_histograms(superpoint: np.ndarray, labels: np.ndarray, n_superpoints: int, n_classes: int,
@@ -74,6 +76,12 @@ def check_graph(arrays: dict[str, np.ndarray], path: str | Path | None = None) -
         problems.append(f"'centroid' has shape {arrays['centroid'].shape}, not ({n_sp}, 3)")
     if len(arrays["histogram"]) != n_sp:
         problems.append(f"'histogram' has {len(arrays['histogram'])} rows for {n_sp} superpoints")
+    if arrays["histogram"].shape[1] != len(arrays["class_names"]):
+        problems.append(f"'histogram' has {arrays['histogram'].shape[1]} columns for "
+                        f"{len(arrays['class_names'])} class names")
+    if len(arrays["tiles"]) != len(arrays["tile_points"]) or \
+            int(np.sum(arrays["tile_points"])) != len(arrays["superpoint"]):
+        problems.append("'tiles' and 'tile_points' do not count the points of 'superpoint'")
     sp = arrays["superpoint"]
     if sp.size and (sp.min() < 0 or sp.max() >= n_sp):
         problems.append(f"'superpoint' holds ids outside 0..{n_sp - 1}")
@@ -100,28 +108,44 @@ def standardise(edge_features: np.ndarray, mean: np.ndarray, std: np.ndarray) ->
     return (edge_features - mean) / std
 
 
-def sample_superpoints(xyz: np.ndarray, channels: np.ndarray, superpoint: np.ndarray, ids: np.ndarray,
+@dataclass(frozen=True)
+class Members:
+    """The points of every superpoint: ``order[starts[k]:starts[k + 1]]`` are superpoint k's
+    (computed once per cloud: a draw then costs its superpoints, not a sort of the cloud)."""
+    order: np.ndarray
+    starts: np.ndarray
+
+    @classmethod
+    def of(cls, superpoint: np.ndarray, n_superpoints: int | None = None) -> "Members":
+        superpoint = np.asarray(superpoint, np.int64)
+        n = int(superpoint.max()) + 1 if n_superpoints is None and superpoint.size else int(n_superpoints or 0)
+        order = np.argsort(superpoint, kind="stable")
+        return cls(order, np.searchsorted(superpoint[order], np.arange(n + 1)))
+
+    def __call__(self, k: int) -> np.ndarray:
+        return self.order[self.starts[k]:self.starts[k + 1]]
+
+
+def sample_superpoints(xyz: np.ndarray, channels: np.ndarray | None, members: Members, ids: np.ndarray,
                        points: int = 128, min_points: int = 40, rng: np.random.Generator | None = None,
                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(inputs (len(ids), 3 + channels, points), diameters, counts) of the superpoints ``ids``
     (module docstring). ``rng`` draws at training time; without it each superpoint's draw is
     seeded by ``seed`` and its id (test time). Superpoints under ``min_points`` get zeros."""
-    order = np.argsort(superpoint, kind="stable")
-    starts = np.searchsorted(superpoint[order], np.arange(superpoint.max() + 2 if superpoint.size else 1))
     c = channels.shape[1] if channels is not None and channels.ndim == 2 else 0
     out = np.zeros((len(ids), 3 + c, points), np.float32)
     diameters = np.zeros(len(ids), np.float32)
     counts = np.zeros(len(ids), np.int64)
     for row, k in enumerate(np.asarray(ids, np.int64)):
-        members = order[starts[k]:starts[k + 1]] if k + 1 < len(starts) else order[:0]
-        counts[row] = len(members)
-        if len(members) < min_points:
+        mine = members(int(k))
+        counts[row] = len(mine)
+        if len(mine) < min_points:
             continue
         draw = rng if rng is not None else np.random.default_rng([seed, int(k)])
-        if len(members) >= points:
-            pick = members[draw.choice(len(members), points)]
+        if len(mine) >= points:
+            pick = mine[draw.choice(len(mine), points)]
         else:
-            pick = np.concatenate([members, members[draw.choice(len(members), points - len(members))]])
+            pick = np.concatenate([mine, mine[draw.choice(len(mine), points - len(mine))]])
         p = xyz[pick].astype(np.float64)
         diameter = float((p.max(axis=0) - p.min(axis=0)).max())
         out[row, :3] = ((p - p.mean(axis=0)) / (diameter + 1e-10)).T
@@ -129,6 +153,23 @@ def sample_superpoints(xyz: np.ndarray, channels: np.ndarray, superpoint: np.nda
             out[row, 3:] = channels[pick].T
         diameters[row] = diameter
     return out, diameters, counts
+
+
+def augment(inputs: np.ndarray, counts: np.ndarray, rng: np.random.Generator, *, rotate: bool = True,
+            jitter: float = 0.01, clip: float = 0.05, min_points: int = 40) -> np.ndarray:
+    """The reference's training augmentation of each drawn superpoint (``learning/spg.py``,
+    ``augment_cloud``): its x, y turned about z by an angle of its own, then every channel
+    jittered by N(0, ``jitter``) clipped at ``clip``. Rows under ``min_points`` stay zero."""
+    drawn = np.flatnonzero(counts >= min_points)
+    if rotate and len(drawn):
+        angle = rng.uniform(0.0, 2 * np.pi, size=len(drawn))
+        cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
+        x, y = inputs[drawn, 0].copy(), inputs[drawn, 1].copy()
+        inputs[drawn, 0], inputs[drawn, 1] = cos * x - sin * y, sin * x + cos * y
+    if jitter > 0 and len(drawn):
+        noise = np.clip(jitter * rng.standard_normal(inputs[drawn].shape), -clip, clip)
+        inputs[drawn] += noise.astype(np.float32)
+    return inputs
 
 
 def subsample_graph(sizes: np.ndarray, source: np.ndarray, target: np.ndarray, rng: np.random.Generator,

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import Delaunay, cKDTree
+from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from pcss.points.cutpursuit import undirected_edges
 
@@ -54,7 +54,10 @@ def point_pairs(xyz: np.ndarray, adjacency: str = "delaunay", k: int = 10) -> tu
         if n < 5:
             a, b = np.triu_indices(n, 1)
         else:
-            simplices = Delaunay(xyz).simplices.astype(np.int64)
+            try:
+                simplices = Delaunay(xyz).simplices.astype(np.int64)
+            except QhullError:      # flat or otherwise degenerate points: joggled, as Qhull advises
+                simplices = Delaunay(xyz, qhull_options="QJ").simplices.astype(np.int64)
             corners = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
             a = np.concatenate([simplices[:, i] for i, _ in corners])
             b = np.concatenate([simplices[:, j] for _, j in corners])

@@ -29,7 +29,10 @@ class TrainConfig:
     lr               learning rate of the first epoch
     momentum         SGD momentum (the thesis: 0.9); unused by Adam
     weight_decay     L2 penalty of the optimizer
-    lr_decay         gamma of an exponential schedule, lr of epoch e = lr * lr_decay ** (e - 1)
+    lr_decay         without ``lr_steps``: gamma of an exponential schedule, lr of epoch e =
+                     lr * lr_decay ** (e - 1); with them: the factor applied at each step
+    lr_steps         epochs after which the learning rate is multiplied by ``lr_decay`` (a
+                     step schedule, Superpoint Graph's: [350, 400, 450] at 0.7); empty: exponential
     batch_size       items per batch (training, validation)
     steps_per_epoch  None: one pass over the training data per epoch; an int: that many batches,
                      drawn from one endless stream of reshuffles (every item once before any twice)
@@ -37,6 +40,8 @@ class TrainConfig:
     device           "auto" (CUDA when torch sees a GPU), "cpu", "cuda", "cuda:N"
     amp              mixed precision (bf16 where the GPU has it, else fp16 with a GradScaler); CUDA only
     grad_clip        clip the gradients' global 2-norm to this value (None: no clipping)
+    grad_clip_value  clamp every gradient element to [-value, value] (Superpoint Graph's element-wise
+                     clipping at 1; None: none); applied before ``grad_clip``
     num_workers      DataLoader worker processes (0: load in the training process)
     threads          torch.set_num_threads during training on CPU (None: torch's default)
     channels_last    channels-last memory format for the model and 4-d inputs; CUDA only
@@ -48,12 +53,14 @@ class TrainConfig:
     momentum: float = 0.9
     weight_decay: float = 0.0
     lr_decay: float = 1.0
+    lr_steps: tuple[int, ...] = ()
     batch_size: int = 16
     steps_per_epoch: int | None = None
     seed: int = 0
     device: str = "auto"
     amp: bool = True
     grad_clip: float | None = None
+    grad_clip_value: float | None = None
     num_workers: int = 0
     threads: int | None = None
     channels_last: bool = True
@@ -71,6 +78,7 @@ class TrainConfig:
         self._float("lr_decay", positive=True)
         if self.lr_decay > 1.0:
             self._bad("lr_decay", "must be in (0, 1] (1: a constant learning rate)")
+        self._steps("lr_steps")
         self._int("batch_size", 1)
         self._int("steps_per_epoch", 1, optional=True)
         self._int("seed", 0)
@@ -78,6 +86,7 @@ class TrainConfig:
             self._bad("device", 'must be "auto", "cpu", "cuda" or "cuda:N"')
         self._bool("amp")
         self._float("grad_clip", positive=True, optional=True)
+        self._float("grad_clip_value", positive=True, optional=True)
         self._int("num_workers", 0)
         self._int("threads", 1, optional=True)
         self._bool("channels_last")
@@ -96,7 +105,8 @@ class TrainConfig:
         return cls(**dict(d))
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The settings as JSON holds them (lists, not tuples)."""
+        return {**dataclasses.asdict(self), "lr_steps": list(self.lr_steps)}
 
     def fingerprint(self) -> dict[str, Any]:
         """The settings that decide what training computes (see ``NOT_FINGERPRINTED``)."""
@@ -125,6 +135,14 @@ class TrainConfig:
         if positive and value <= 0:
             self._bad(name, "must be > 0")
         object.__setattr__(self, name, float(value))
+
+    def _steps(self, name: str) -> None:
+        value = getattr(self, name)
+        if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, int) for v in value):
+            self._bad(name, "must be a list of epoch numbers")
+        if any(v < 1 for v in value) or list(value) != sorted(set(value)):
+            self._bad(name, "must be increasing epoch numbers >= 1")
+        object.__setattr__(self, name, tuple(value))
 
     def _bool(self, name: str) -> None:
         if not isinstance(getattr(self, name), bool):

@@ -314,6 +314,14 @@ def _optimizer(model: torch.nn.Module, config: TrainConfig) -> torch.optim.Optim
     return torch.optim.SGD(params, lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
 
 
+def _scheduler(optimizer: torch.optim.Optimizer, config: TrainConfig):
+    """Stepped once after every epoch: at the ``lr_steps`` (×``lr_decay`` each), else exponential."""
+    if config.lr_steps:
+        return torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones=list(config.lr_steps),
+                                                    gamma=config.lr_decay)
+    return torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=config.lr_decay)
+
+
 def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
@@ -371,8 +379,11 @@ class _Run:
                         _check_logits(logits, target, self.n_classes, where)
                     value = self.loss(logits, target)
                 self.scaler.scale(value).backward()
-                if cfg.grad_clip is not None:
+                if cfg.grad_clip is not None or cfg.grad_clip_value is not None:
                     self.scaler.unscale_(self.optimizer)
+                if cfg.grad_clip_value is not None:
+                    torch.nn.utils.clip_grad_value_(self.model.parameters(), cfg.grad_clip_value)
+                if cfg.grad_clip is not None:
                     torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
                 self.scaler.step(self.optimizer)
                 self.scaler.update()
@@ -502,7 +513,7 @@ def _fit(run: _Run, train_data: Dataset, val_data: Dataset | None) -> History:
     if isinstance(run.loss, torch.nn.Module):
         run.loss.to(run.place.device)
     run.optimizer = _optimizer(run.model, cfg)
-    run.scheduler = torch.optim.lr_scheduler.ExponentialLR(run.optimizer, gamma=cfg.lr_decay)
+    run.scheduler = _scheduler(run.optimizer, cfg)
     run.scaler = torch.amp.GradScaler(run.place.device.type, enabled=run.place.needs_scaler)
     items = {"train": len(train_data), "val": 0 if val_data is None else len(val_data)}
     run.expected = fingerprint(cfg, run.model, run.loss, run.n_classes, run.ignore_index, items)

@@ -54,7 +54,7 @@ def training_config(training: Mapping[str, Any], threads: int | None = None) -> 
 def train_model(build: Build, architecture: Mapping[str, Any], train_data: Dataset, val_data: Dataset | None, *,
                 loss, config: TrainConfig, seed: int, n_classes: int, checkpoints: str | Path,
                 model_path: str | Path, sidecar: Mapping[str, Any], validation: Mapping[str, Any],
-                describe: str = "", progress: bool = True) -> dict[str, Any]:
+                describe: str = "", progress: bool = True, collate_fn=None) -> dict[str, Any]:
     """Train ``build(architecture)`` and publish its best epoch; returns the sidecar written.
 
     ``validation`` says what chose the best epoch (which frames, which region, or none), so that
@@ -62,7 +62,7 @@ def train_model(build: Build, architecture: Mapping[str, Any], train_data: Datas
     torch.manual_seed(seed)
     model = build(architecture)
     history = fit(model, train_data, val_data, loss=loss, config=config, workdir=checkpoints,
-                  n_classes=n_classes, progress=progress, describe=describe)
+                  n_classes=n_classes, progress=progress, describe=describe, collate_fn=collate_fn)
     state, _ = load_weights(history.best_weights)
     written = {**sidecar, "architecture": dict(architecture), "training": config.to_dict(),
                "parameters": count_parameters(model), **training_record(history), "validation": dict(validation)}

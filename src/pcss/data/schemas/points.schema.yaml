@@ -13,8 +13,10 @@ required: [experiments]
 properties:
   networks:
     description: >
-      The point networks and their options (randlanet; Superpoint Graph comes with a later
-      issue). Default: RandLA-Net as Open3D-ML's Toronto-3D configuration.
+      The point networks and their options: randlanet (RandLA-Net) and spg (Superpoint Graph).
+      Default: RandLA-Net alone, as Open3D-ML's Toronto-3D configuration. The top-level sampling,
+      training, batch_size and class_weights are RandLA-Net's; Superpoint Graph has its own under
+      networks/spg.
     type: object
     minProperties: 1
     additionalProperties: false
@@ -40,6 +42,66 @@ properties:
             exclusiveMinimum: 0
             maximum: 1
             default: 0.01
+        default: {}
+      spg:
+        description: >
+          Superpoint Graph (Landrieu and Simonovsky 2018; pcss.points.spg_jobs): the partition of
+          every split it reads (once per split, shared by the subsets), the superedges, the
+          superpoint and graph draws, and its own training. Defaults: the reference's outdoor
+          (Semantic3D) settings, and the thesis's training (500 epochs of 1 iteration, learning
+          rate 0.01, batch 2) with the reference's steps (x0.7 after epochs 350, 400, 450) and
+          element-wise gradient clipping at 1.
+        type: object
+        additionalProperties: false
+        properties:
+          iterations: {type: integer, minimum: 0, maximum: 100, default: 10, description: GRU message-passing steps.}
+          partition:
+            description: >
+              The l0 cut pursuit's input (pcss.points.partition): voxel (m), the neighbours of the
+              geometric features and of the adjacency graph, the weight of verticality, and
+              reg_strength (the contour penalty: larger, fewer and larger superpoints).
+            type: object
+            additionalProperties: false
+            properties:
+              voxel: {type: number, minimum: 0.001, maximum: 10, default: 0.05}
+              k_geometric: {type: integer, minimum: 1, maximum: 200, default: 45}
+              k_adjacency: {type: integer, minimum: 1, maximum: 100, default: 10}
+              verticality_weight: {type: number, minimum: 0, maximum: 100, default: 2.0}
+              reg_strength: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6, default: 0.8}
+            default: {}
+          adjacency:
+            description: >
+              How superpoints are linked: delaunay (the reference's: edges of the 3D Delaunay
+              triangulation of the voxelised points) or knn (the 10-nearest-neighbour graph).
+            enum: [delaunay, knn]
+            default: delaunay
+          sampling:
+            description: pcss.points.spg_samples.SpgSampling (the reference's defaults).
+            type: object
+            additionalProperties: false
+            properties:
+              points: {type: integer, minimum: 1, maximum: 4096, default: 128}
+              min_points: {type: integer, minimum: 1, maximum: 4096, default: 40}
+              neighbourhoods: {type: integer, minimum: 0, maximum: 1000000, default: 100}
+              order: {type: integer, minimum: 0, maximum: 100, default: 3}
+              max_superpoints: {type: integer, minimum: 0, maximum: 1000000, default: 512}
+              rotate: {type: boolean, default: true}
+              jitter: {type: number, minimum: 0, maximum: 1, default: 0.01}
+              jitter_clip: {type: number, minimum: 0, maximum: 1, default: 0.05}
+              test_samples: {type: integer, minimum: 1, maximum: 100, default: 10}
+            default: {}
+          training:
+            description: >
+              pcss.train.TrainConfig keys, over Superpoint Graph's defaults (epochs 500,
+              steps_per_epoch 1, adam, lr 0.01, lr_decay 0.7, lr_steps [350, 400, 450],
+              grad_clip_value 1): a key given here replaces only that default.
+            type: object
+            default: {}
+          batch_size: {type: integer, minimum: 1, default: 2, description: Graphs per batch.}
+          class_weights:
+            description: The cross-entropy's class weights over superpoints (none, the reference's).
+            enum: [median_frequency, inverse_frequency, inverse_log, none]
+            default: none
         default: {}
     default: {randlanet: {}}
   sampling:

@@ -28,7 +28,9 @@ properties:
   class_names: {$ref: "#/$defs/class_names"}
   ignore_index: {type: integer, minimum: -1, maximum: -1}
   training:
-    description: The training settings (pcss.train.TrainConfig.to_dict, every field).
+    description: >
+      The training settings (pcss.train.TrainConfig.to_dict, every field; lr_steps and
+      grad_clip_value came later and may be absent from the models of an earlier pcss).
     type: object
     additionalProperties: false
     required: [epochs, optimizer, lr, momentum, weight_decay, lr_decay, batch_size, steps_per_epoch, seed,
@@ -40,12 +42,14 @@ properties:
       momentum: {type: number, minimum: 0, exclusiveMaximum: 1}
       weight_decay: {type: number, minimum: 0}
       lr_decay: {type: number, exclusiveMinimum: 0, maximum: 1}
+      lr_steps: {type: array, maxItems: 1000, items: {type: integer, minimum: 1}}
       batch_size: {type: integer, minimum: 1}
       steps_per_epoch: {type: [integer, "null"], minimum: 1}
       seed: {type: integer, minimum: 0}
       device: {type: string, pattern: "^(auto|cpu|cuda(:[0-9]{1,3})?)$"}
       amp: {type: boolean}
       grad_clip: {type: [number, "null"], exclusiveMinimum: 0}
+      grad_clip_value: {type: [number, "null"], exclusiveMinimum: 0}
       num_workers: {type: integer, minimum: 0}
       threads: {type: [integer, "null"], minimum: 1}
       channels_last: {type: boolean}
@@ -77,6 +81,7 @@ properties:
       train_points: {$ref: "#/$defs/count"}
       buffer_points: {$ref: "#/$defs/count"}
       left_out_points: {$ref: "#/$defs/count"}
+      val_superpoints: {$ref: "#/$defs/count"}
       patches: {$ref: "#/$defs/count"}
       gap_frames: {$ref: "#/$defs/count"}
       train_frames: {$ref: "#/$defs/count"}
