@@ -13,6 +13,7 @@ import gc
 import importlib
 import os
 import sys
+import warnings
 from typing import Callable, Sequence
 
 from pcss import __version__
@@ -37,18 +38,16 @@ def _info(args: argparse.Namespace) -> None:
 
 
 def _convert(args: argparse.Namespace) -> None:
-    import json
-
     from pcss import io
     from pcss.io.atomic import refuse_overwriting_inputs
+    from pcss.schema import parse_json
 
     refuse_overwriting_inputs(args.output, args.input)
-    try:
-        spec = json.loads(args.spec) if args.spec else {}
-    except ValueError as exc:
-        raise ConfigError(f"--spec: not valid JSON ({exc})") from None
+    _refuse_writing_over_labels(args)
+    # bounded in size and depth: json's recursive parser ends in RecursionError near 1,000 levels
+    spec = parse_json(args.spec, "--spec") if args.spec else {}
     if not isinstance(spec, dict):
-        raise ConfigError(f"--spec: expected a JSON object of reader options, got {args.spec}")
+        raise ConfigError(f"--spec: expected a JSON object of reader options, got {args.spec[:80]}")
     try:
         table = io.read(args.input, args.format, offset=args.offset, unit=args.unit, **spec)
     except (CloudFormatError, ConfigError):
@@ -60,6 +59,38 @@ def _convert(args: argparse.Namespace) -> None:
         raise ConfigError(f"--spec: reader options {args.spec} do not fit {args.input} ({exc})") from None
     io.write(table, args.output, args.output_format)
     print(f"{args.output}: {table.num_rows} points")
+
+
+def _refuse_writing_over_labels(args: argparse.Namespace) -> None:
+    """A scan written as KITTI gets its .label beside it or in its labels/ folder
+    (``write_kitti``): that file may not be the input or the input scan's own labels."""
+    from pathlib import Path
+
+    from pcss import io
+    from pcss.io.atomic import refuse_overwriting
+    from pcss.io.kitti import label_path_for
+
+    if (args.output_format or io.infer_format(args.output)) != "kitti":
+        return
+    source = Path(args.input)
+    refuse_overwriting([label_path_for(Path(args.output))],
+                       [source, *(label_path_for(p) for p in (source, source.resolve()))])
+
+
+def _offset(text: str) -> float:
+    """``--offset``: a finite number within the bound a metadata offset has (an offset of 1e300
+    turns every coordinate into the same number)."""
+    import math
+
+    from pcss.io.own_metadata import MAX_OFFSET
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and abs(value) <= MAX_OFFSET):
+        raise argparse.ArgumentTypeError(f"an offset from -{MAX_OFFSET:g} to {MAX_OFFSET:g}, got {text}")
+    return value
 
 
 def _formats() -> list[str]:
@@ -81,7 +112,8 @@ def _add_convert(sub) -> None:
     conv.add_argument("output")
     conv.add_argument("--format", choices=_formats(), help="input format (default: from the extension)")
     conv.add_argument("--output-format", choices=_formats())
-    conv.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"), help="subtract this offset")
+    conv.add_argument("--offset", type=_offset, nargs=3, metavar=("X", "Y", "Z"),
+                      help="subtract this offset (each at most 1e9 in size)")
     conv.add_argument("--unit", help="record this coordinate unit in the metadata")
     conv.add_argument("--spec", help='reader options as JSON, e.g. \'{"columns": ["x","y","z","label"]}\'')
     conv.set_defaults(run=_convert)
@@ -157,7 +189,8 @@ def _add_predict(sub) -> None:
 def _model_kind(model: str) -> str:
     """ "point network" for a torch model file (a .safetensors, or a model whose sidecar says so),
     else "classic". A .safetensors of another kind goes to the point path, which refuses it
-    naming the file; nothing is loaded here (the sidecar is read as JSON)."""
+    naming the file; nothing is loaded here (the sidecar is read as JSON; ``_predict`` has
+    checked that it is a regular file, if it is there)."""
     from pathlib import Path
 
     from pcss.schema import parse_json
@@ -173,9 +206,16 @@ def _model_kind(model: str) -> str:
 
 
 def _predict(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
     from pcss.classic import cli as classic
+    from pcss.io.inputs import column_name, input_file, optional_input_file
     from pcss.points import cli as points
 
+    # before either kind opens them: a named pipe would hang the read, a folder fail inside it
+    input_file(args.model, cloud=False)
+    optional_input_file(Path(args.model).with_suffix(".json"), cloud=False)
+    column_name("--column", args.column)
     kind = _model_kind(args.model)
     own, other, other_kind = ((points.POINT_OPTIONS, classic.CLASSIC_OPTIONS, "classic") if kind == "point network"
                               else (classic.CLASSIC_OPTIONS, points.POINT_OPTIONS, "point-network"))
@@ -222,7 +262,21 @@ def _named(argv: Sequence[str]) -> list[str]:
     return [word] if word in COMMANDS else []
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning as one line, ``pcss: warning: MESSAGE``: the default shows the source
+    file, line number and code line of wherever inside pcss or a library it was raised."""
+    text = " ".join(str(message).split())
+    print(f"pcss: warning: {text}", file=sys.stderr if file is None else file)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    # the warnings' display is set for this call only: a caller of main() (a test) keeps its own
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     own = argv is None   # this process's own command line (the console script, python -m)
     argv = sys.argv[1:] if argv is None else list(argv)
     named = _named(argv)

@@ -60,11 +60,38 @@ def validate_against(schema: dict, document: Any, where: str, *, strict: bool = 
     (model sidecars); a config's YAML may say 2048.0."""
     import jsonschema
 
+    if schema.get("type") == "object" and not isinstance(document, dict):
+        # named by its type alone: a text file given as a config is one long string, quoted
+        # whole by jsonschema's message (the contents of /etc/passwd, say)
+        raise ConfigError(f"{where} is invalid: expected a mapping of keys, got {_type_name(document)}")
     validator = (_strict_validator() if strict else jsonschema.Draft202012Validator)(schema)
     errors = sorted(validator.iter_errors(document), key=lambda e: list(e.absolute_path))
     if errors:
         lines = [f"  at {'/'.join(map(str, e.absolute_path)) or '<top>'}: {_clipped(e.message)}" for e in errors[:10]]
         raise ConfigError(f"{where} is invalid:\n" + "\n".join(lines))
+
+
+def _type_name(value: Any) -> str:
+    return {str: "a text", list: "a list", type(None): "an empty document", bool: "true or false",
+            int: "a number", float: "a number"}.get(type(value), type(value).__name__)
+
+
+def read_yaml(path: str | Path, what: str) -> Any:
+    """The document of the YAML file ``path`` (a ``what``: "subsets config"); ConfigError naming
+    the file, where its YAML breaks and why, quoting none of it (a wrong file given as a config
+    may hold anything, a password file say)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return load_yaml(fh)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a {what}: not UTF-8 text") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = _clipped(str(getattr(exc, "problem", None) or type(exc).__name__), 100)
+        raise ConfigError(f"{path}: not a {what}: not valid YAML{at} ({problem})") from None
 
 
 def _strict_validator():

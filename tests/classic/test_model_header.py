@@ -78,7 +78,42 @@ def test_feature_columns_its_neighbourhoods_cannot_give_are_named_with_them(good
     ({"metadata": {"las_codes": [2, 600]}}, ["metadata/las_codes/1"]),
     ({"metadata": {"las_codes": [2]}}, ["metadata/las_codes", "class_names"]),
     ({"metadata": {"normalisation": {"mode": "magic"}}}, ["metadata/normalisation/mode"]),
+    # each raised a ValueError traceback in pcss predict, or was taken as it came
+    ({"features": ["wibble", "planarity", "linearity", "height"]}, ["features", "unknown feature 'wibble'"]),
+    ({"feature_columns": ["wibble_r1", "linearity_r1", "height"]},
+     [r"feature_columns \['wibble_r1'\] are not among the columns of its features"]),
+    ({"feature_columns": ["planarity_r1", "planarity_r1", "height"]}, ["feature_columns", "non-unique"]),
+    ({"class_names": ["a", "a"]}, ["class_names", "non-unique"]),
+    ({"metadata": {"normalisation": {"mode": "train", "train_stats": {"mean": "x"}}}},
+     ["metadata/normalisation/train_stats/mean"]),
+    ({"metadata": {"normalisation": {"mode": "train", "train_stats": {
+        "height": {"count": 3, "mean": 1.0, "std": -1.0, "min": 0.0, "max": 2.0}}}}},
+     ["metadata/normalisation/train_stats/height/std"]),
 ])
 def test_a_bad_header_is_refused_naming_the_key(good, tmp_path, change, words):
     header = {**_header(good), **change}
     _refused(_with_header(good, tmp_path / "bad.pcssmodel", json.dumps(header)), *words)
+
+
+def test_a_header_given_twice_in_the_archive_is_refused(good, tmp_path):
+    """zipfile reads the last of two members of one name, another tool the first."""
+    path = tmp_path / "twice.pcssmodel"
+    with zipfile.ZipFile(good) as zf:
+        members = {name: zf.read(name) for name in zf.namelist()}
+    with zipfile.ZipFile(path, "w") as zf, pytest.warns(UserWarning, match="Duplicate name"):
+        zf.writestr(HEADER, json.dumps({**_header(good), "class_names": ["x", "y"]}))
+        for name, data in members.items():
+            zf.writestr(name, data)
+    _refused(path, f"{HEADER} 2 times")
+
+
+def test_pcss_predict_names_the_model_file_and_the_key(good, tmp_path, capsys):
+    """The refusal is one `pcss: error:` line (exit 2), before the cloud is read."""
+    from pcss.cli import main
+
+    bad = _with_header(good, tmp_path / "bad.pcssmodel", json.dumps({**_header(good), "features": ["wibble"]}))
+    cloud = tmp_path / "cloud.parquet"
+    cloud.write_bytes(b"never read")
+    assert main(["predict", str(bad), str(cloud), str(tmp_path / "out.parquet")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pcss: error: {bad}: ") and "features" in err and "Traceback" not in err, err

@@ -142,10 +142,26 @@ def test_predict_refuses_a_factor_that_is_not_a_length(classic_model, cloud, tmp
 
 def test_predict_refuses_coordinates_that_overflow_in_metres(classic_model, tmp_path, capsys):
     far = tmp_path / "far.parquet"
-    io.write(io.make_table({"x": np.full(10, 1e10), "y": np.zeros(10), "z": np.zeros(10)}), far)
+    io.write(io.make_table({"x": np.full(10, 1e305), "y": np.zeros(10), "z": np.zeros(10)}), far)
     out = tmp_path / "labelled.parquet"
-    _fails(["predict", str(classic_model), str(far), str(out), "--to-metres", "1e300"], capsys,
+    _fails(["predict", str(classic_model), str(far), str(out), "--to-metres", "1e6"], capsys,
            "--to-metres.*10 point\\(s\\) get coordinates in metres that are not finite", out)
+
+
+@pytest.mark.parametrize("value", ["1e-300", "1e-7", "1e300", "2e6"])
+def test_predict_refuses_a_factor_beyond_any_unit(classic_model, cloud, tmp_path, capsys, value):
+    """Accepted before: every point alone in its neighbourhood (or all in one), none classified, exit 0."""
+    out = tmp_path / "labelled.las"
+    _usage_error(["predict", str(classic_model), str(cloud), str(out), "--to-metres", value], capsys,
+                 f"argument --to-metres: metres per coordinate unit must be from 1e-06 to 1e\\+06, got {value}")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("column", ["", "  "])
+def test_predict_refuses_an_empty_column_name(classic_model, cloud, tmp_path, capsys, column):
+    out = tmp_path / "labelled.parquet"
+    _fails(["predict", str(classic_model), str(cloud), str(out), "--column", column], capsys,
+           "--column: a column name of 1 to 255 characters", out)
 
 
 @pytest.mark.parametrize("threads", ["-2", "0"])
@@ -170,6 +186,12 @@ def table(tmp_path):
 
 
 @pytest.mark.parametrize("options, words", [
+    (["--features", "a,a"], "--features: a given more than once"),      # a KeyError traceback
+    (["--features", "a,,b"], "--features: an empty item"),
+    (["--method", "rf,rf"], "--method: rf given more than once"),        # scored twice
+    (["--label", ""], "--label: a column name of 1 to 255 characters"),
+    (["--ignore-class", "99999999999999999999"], r"--ignore-class: 99999999999999999999 does not fit the label "
+                                                 r"column \(int64"),
     (["--method", "rf", "--jobs", "0"], f"--jobs: {THREADS}, got 0"),
     (["--method", "relieff", "--jobs", "-3"], f"--jobs: {THREADS}, got -3"),
     (["--method", "relieff", "--jobs", "99999999999999999999"], f"--jobs: {THREADS}"),
@@ -178,7 +200,25 @@ def table(tmp_path):
 ])
 def test_rank_refuses_bad_counts_and_seeds(table, tmp_path, capsys, options, words):
     out = tmp_path / "scores.json"
-    _fails(["rank", str(table), "--label", "class", *options, "--out", str(out)], capsys, words, out)
+    label = [] if "--label" in options else ["--label", "class"]
+    _fails(["rank", str(table), *label, *options, "--out", str(out)], capsys, words, out)
+
+
+def test_rank_quotes_nothing_of_a_config_that_is_not_yaml(table, tmp_path, capsys):
+    """A password file given as --config: its contents stayed out of the message."""
+    secret = tmp_path / "secret.yaml"
+    secret.write_text("root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1:daemon:/usr/sbin:/usr/sbin/nologin\n")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("password: [hunter2\n")
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xff\xfe\x00secret")
+    out = tmp_path / "scores.json"
+    for config, words in ((secret, "expected a mapping of keys, got a text"),
+                          (broken, "not valid YAML at line 2"), (binary, "not UTF-8 text")):
+        err = _fails(["rank", str(table), "--label", "class", "--config", str(config), "--out", str(out)], capsys,
+                     re.escape(f"pcss: error: {config}") + ".*" + words, out)
+        rest = err.replace(str(config), "")
+        assert "root" not in rest and "hunter2" not in rest and "secret" not in rest, err
 
 
 def test_rank_refuses_a_label_of_many_distinct_values(table, tmp_path, capsys):
@@ -206,8 +246,103 @@ def test_rank_refuses_a_seed_out_of_range_in_a_subsets_config(table, tmp_path, c
 # pcss convert
 
 
+def test_convert_refuses_a_spec_nested_past_the_bound(cloud, tmp_path, capsys):
+    out = tmp_path / "out.las"
+    _fails(["convert", str(cloud), str(out), "--spec", "[" * 10_000 + "]" * 10_000], capsys,
+           "--spec: JSON nested 10000 levels deep", out)                # a RecursionError traceback
+
+
+@pytest.mark.parametrize("offset", [["1e300", "0", "0"], ["0", "0", "1e10"], ["nan", "0", "0"]])
+def test_convert_refuses_an_offset_beyond_the_bound(cloud, tmp_path, capsys, offset):
+    """1e300 was accepted: every coordinate became -1e300, exit 0."""
+    out = tmp_path / "out.las"
+    _usage_error(["convert", str(cloud), str(out), "--offset", *offset], capsys,
+                 "argument --offset: an offset from -1e\\+09 to 1e\\+09")
+    assert not out.exists()
+
+
+def test_convert_refuses_an_offset_that_makes_the_metadata_offset_too_large(cloud, tmp_path, capsys):
+    shifted, out = tmp_path / "shifted.parquet", tmp_path / "out.parquet"
+    assert main(["convert", str(cloud), str(shifted), "--offset", "8e8", "0", "0"]) == 0
+    _fails(["convert", str(shifted), str(out), "--offset", "8e8", "0", "0"], capsys,
+           re.escape(f"offset: [800000000.0, 0.0, 0.0] plus the offset [800000000.0, 0.0, 0.0] of {shifted}"), out)
+
+
+def test_convert_never_writes_a_scans_labels_over_the_inputs_own(tmp_path, capsys):
+    """A scan written into the sequence's labels/ gets its .label beside it: the input's truth."""
+    scans, labels = tmp_path / "01" / "velodyne", tmp_path / "01" / "labels"
+    scans.mkdir(parents=True)
+    labels.mkdir()
+    np.arange(40, dtype=np.float32).tofile(scans / "000000.bin")
+    truth = np.arange(10, dtype=np.uint32) << 16 | 7
+    truth.tofile(labels / "000000.label")
+    out = labels / "000000.bin"
+    _fails(["convert", str(scans / "000000.bin"), str(out)], capsys,
+           re.escape(f"{labels / '000000.label'}: the output is the input"), out)
+    assert np.array_equal(np.fromfile(labels / "000000.label", np.uint32), truth)
+
+
 @pytest.mark.parametrize("spec", ['{"bogus": 1}', '{"columns": 5}'])
 def test_convert_names_reader_options_the_reader_cannot_take(cloud, tmp_path, capsys, spec):
     out = tmp_path / "out.las"
     _fails(["convert", str(cloud), str(out), "--spec", spec], capsys,
            re.escape(f"--spec: reader options {spec} do not fit {cloud}"), out)
+
+
+# ---------------------------------------------------------------------------------------------
+# inputs that are not regular files, warnings
+
+
+def _not_a_file(tmp_path, kind, name):
+    import os
+
+    (tmp_path / "odd").mkdir(exist_ok=True)
+    path = tmp_path / "odd" / name
+    os.mkfifo(path) if kind == "fifo" else path.mkdir()
+    return path, "a named pipe \\(FIFO\\)" if kind == "fifo" else "a folder"
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+def test_an_input_that_is_not_a_regular_file_is_refused_before_it_is_opened(classic_model, cloud, table, tmp_path,
+                                                                             capsys, no_hang, kind):
+    """A named pipe as the model hung `pcss predict` for ever; each reader refuses it, naming it."""
+    out = tmp_path / "out.parquet"
+    for name, argv in [
+        ("model.pcssmodel", lambda p: ["predict", p, cloud, out]),
+        ("cloud.las", lambda p: ["predict", classic_model, p, out]),
+        ("cloud.ply", lambda p: ["info", p]),
+        ("cloud.parquet", lambda p: ["convert", p, out]),
+        ("cloud.laz", lambda p: ["features", p, out, "--radii", "1"]),
+        ("features.parquet", lambda p: ["rank", p, "--label", "class", "--out", out]),
+        ("labels.parquet", lambda p: ["rank", table, "--label", "class", "--labels-from", p, "--out", out]),
+        ("subsets.yaml", lambda p: ["rank", table, "--label", "class", "--config", p, "--out", out]),
+    ]:
+        path, what = _not_a_file(tmp_path, kind, name)
+        _fails([str(a) for a in argv(path)], capsys, re.escape(f"pcss: error: {path}: is ") + what, out)
+
+
+def test_a_sidecar_that_is_not_a_regular_file_is_refused(classic_model, cloud, tmp_path, capsys, no_hang):
+    import shutil
+
+    sidecar, what = _not_a_file(tmp_path, "fifo", "rf.json")
+    model = sidecar.with_suffix(".pcssmodel")
+    shutil.copy(classic_model, model)
+    out = tmp_path / "out.parquet"
+    _fails(["predict", str(model), str(cloud), str(out)], capsys, re.escape(f"pcss: error: {sidecar}: is ") + what, out)
+
+
+def test_a_warning_is_one_line(tmp_path, capsys):
+    """Python's default display: the file and line inside pcss, then the code line itself."""
+    import laspy
+
+    path = tmp_path / "foreign.las"
+    io.write(io.make_table({c: np.arange(3.0) for c in "xyz"}), path)
+    las = laspy.read(path)
+    las.header.vlrs = [v for v in las.header.vlrs if v.user_id != "pcss"] + [
+        laspy.VLR(user_id="pcss", record_id=1, description="another program", record_data=b"\0")]
+    las.write(str(path))
+    assert main(["info", str(path)]) == 0
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if "warning" in line.lower()]
+    assert len(lines) == 1 and lines[0].startswith(f"pcss: warning: {path}: a VLR under pcss's user id"), err
+    assert "UserWarning" not in err and ".py:" not in err, err

@@ -97,7 +97,9 @@ def assert_named_error(code, err, path, *words) -> None:
 
 # ----------------------------------------------------------------------------- the probes' cases
 
-@pytest.mark.parametrize("target", ["x", "z", "intensity", "gps_time", "return_number", "point_index"])
+@pytest.mark.parametrize("target", ["x", "z", "intensity", "gps_time", "return_number", "point_index",
+                                    # laspy's own field names, a tile's column: their writer would fail
+                                    "Z", "bit_fields", "synthetic", "user_data", "core"])
 def test_a_las_record_that_puts_the_classification_in_another_columns_place(clouds, tmp_path, capsys, target):
     path = tmp_path / "mapped.las"
     with_las_record(clouds / "cloud.las", path, json.dumps({**las_record(clouds / "cloud.las"),
@@ -238,6 +240,83 @@ def test_convert_records_only_a_known_unit(clouds, tmp_path, capsys):
     assert io.metadata(io.read(tmp_path / "o.parquet"))["unit"] == "foot"
     with pytest.raises(ConfigError):
         io.read(clouds / "cloud.parquet", unit="cm")
+
+
+# ----------------------------------------------------------------------------- the second probe's cases
+
+def _parquet_with(tmp_path, name, columns=None, meta_change=None):
+    """The tiny cloud as Parquet, with extra ``columns`` and its metadata changed in place."""
+    table = tiny_table()
+    for column, values in (columns or {}).items():
+        table = table.append_column(column, pa.array(values))
+    path = tmp_path / name
+    meta = json.loads(table.schema.metadata[b"pcss"])
+    if meta_change:
+        meta_change(meta)
+    pq.write_table(table.replace_schema_metadata({b"pcss": json.dumps(meta).encode()}), path)
+    return path
+
+
+@pytest.mark.parametrize("las", [
+    {"scales": [1e300] * 3, "offsets": [0.0, 0.0, 0.0]},           # every coordinate stored as 0
+    {"scales": [1e300] * 3, "offsets": [1e300, 1e300, 0.0]},
+    {"scales": [10.0] * 3, "offsets": [0.0, 0.0, 0.0]},             # coarser than LAS's coarsest step
+])
+def test_las_scales_of_the_metadata_that_cannot_hold_the_cloud_are_not_used(tmp_path, capsys, las):
+    """Like too fine ones (whose coordinates do not fit 32 bits): the writer picks its own."""
+    path = _parquet_with(tmp_path, "coarse.parquet", meta_change=lambda meta: meta.update(las=las))
+    out = tmp_path / "out.las"
+    code, _, err = run(["convert", path, out], capsys)
+    assert code == 0, err
+    for axis in "xyz":
+        assert np.allclose(io.read(out).column(axis).to_numpy(), tiny_table().column(axis).to_numpy(), atol=1e-3)
+
+
+def test_an_offset_beyond_the_bound_is_refused_naming_the_key(tmp_path, capsys):
+    """An offset pcss adds back to the coordinates (pcss predict): at 1e300 every point is one."""
+    path = _parquet_with(tmp_path, "far.parquet", meta_change=lambda meta: meta.update(offset=[1e300, 1e300, 0.0]))
+    for argv in (["info", path], ["convert", path, tmp_path / "out.las"]):
+        assert_named_error(*run(argv, capsys)[::2], path, "offset must be 3 finite numbers of at most 1e+09")
+
+
+@pytest.mark.parametrize("name", ["X", "Y", "Z", "classification", "point_source_id", "user_data", "bit_fields",
+                                  "classification_flags", "synthetic", "withheld", "key_point", "overlap",
+                                  "scan_direction_flag", "edge_of_flight_line", "scanner_channel"])
+def test_a_column_under_a_name_of_a_las_field_is_refused_naming_it(tmp_path, capsys, name):
+    """laspy failed inside (field occurs more than once, left_shift): a traceback."""
+    path = _parquet_with(tmp_path, "named.parquet", {name: np.zeros(N, np.uint8)})
+    out = tmp_path / "out.las"
+    assert_named_error(*run(["convert", path, out], capsys)[::2], out, f"column {name!r} cannot be written to LAS")
+    assert not out.exists()
+
+
+def test_a_column_with_an_empty_name_is_refused_where_it_is_read(tmp_path, capsys):
+    path = _parquet_with(tmp_path, "blank.parquet", {"": np.zeros(N)})
+    for argv in (["info", path], ["convert", path, tmp_path / "out.las"], ["convert", path, tmp_path / "out.ply"]):
+        assert_named_error(*run(argv, capsys)[::2], path, "has an empty name")
+
+
+@pytest.mark.parametrize("name", ["ünï", "tab\there", "bell\a"])
+def test_a_ply_property_name_that_is_not_printable_ascii_is_refused_naming_it(tmp_path, capsys, name):
+    path = _parquet_with(tmp_path, "odd.parquet", {name: np.zeros(N)})
+    out = tmp_path / "out.ply"
+    assert_named_error(*run(["convert", path, out], capsys)[::2], out, "printable ASCII", repr(name))
+    assert not out.exists()
+    assert run(["convert", path, tmp_path / "out.las"], capsys)[0] == 0   # LAS stores such a name
+
+
+@pytest.mark.parametrize("head, body", [
+    (b"format ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\n",
+     b"1 2 3\n"),
+    (b"format binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+     b"element face 1000000000000\nproperty list uchar int vertex_indices\n", np.zeros(9, "<f4").tobytes() + b"\0"),
+])
+def test_a_ply_header_that_counts_more_rows_than_the_file_holds_is_refused(tmp_path, capsys, head, body):
+    """plyfile allocated the rows from the count before reading them: a MemoryError traceback."""
+    path = tmp_path / "lying.ply"
+    path.write_bytes(b"ply\n" + head + b"end_header\n" + body)
+    for argv in (["info", path], ["convert", path, tmp_path / "out.las"]):
+        assert_named_error(*run(argv, capsys)[::2], path, "not a readable PLY file", "1000000000000")
 
 
 # ----------------------------------------------------------------------------- other pcss documents

@@ -61,6 +61,54 @@ def test_the_scans_own_labels_are_never_written_over(model, sequence, capsys, ou
     assert not list((sequence / "velodyne").glob("*.label"))
 
 
+def _link_folder(sequence, tmp_path):
+    link = tmp_path / "velolink"
+    link.symlink_to(sequence / "velodyne", target_is_directory=True)
+    return link
+
+
+def _linked_scans(sequence, tmp_path):
+    """A real folder of links to the sequence's scans (the links' own folder has no labels/)."""
+    folder = tmp_path / "picked" / "scans"
+    folder.mkdir(parents=True)
+    for scan in sorted((sequence / "velodyne").glob("*.bin")):
+        (folder / scan.name).symlink_to(scan)
+    return folder
+
+
+@pytest.mark.parametrize("reach", [_link_folder, _linked_scans])
+@pytest.mark.parametrize("out", ["labels", "velodyne"])
+def test_scans_reached_through_links_keep_their_labels(model, sequence, tmp_path, capsys, reach, out):
+    """The input side was compared as written: `velolink/` (a link to velodyne/) has no
+    labels/ beside it, and the command wrote over the sequence's ground truth, exit 0."""
+    truth = _bytes(sequence / "labels")
+    scans = reach(sequence, tmp_path)
+    assert main(["label-frames", str(model), str(scans), str(sequence / out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pcss: error: ") and "the output is the input" in err and "Traceback" not in err, err
+    assert _bytes(sequence / "labels") == truth
+    assert not list((sequence / "velodyne").glob("*.label"))
+
+
+def test_an_output_folder_reached_through_a_link_keeps_the_labels(model, sequence, tmp_path, capsys):
+    truth = _bytes(sequence / "labels")
+    link = tmp_path / "predicted"
+    link.symlink_to(sequence / "labels", target_is_directory=True)
+    assert main(["label-frames", str(model), str(sequence / "velodyne"), str(link)]) == 2
+    assert "the output is the input" in capsys.readouterr().err
+    assert _bytes(sequence / "labels") == truth
+
+
+def test_a_model_that_is_a_named_pipe_is_refused_unopened(sequence, tmp_path, capsys, no_hang):
+    import os
+
+    fifo = tmp_path / "model.safetensors"
+    os.mkfifo(fifo)
+    assert main(["label-frames", str(fifo), str(sequence / "velodyne"), str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pcss: error: {fifo}: is a named pipe (FIFO), not a regular file"), err
+
+
 def test_a_wrong_sized_label_beside_a_good_scan_does_not_stop_it(model, sequence, tmp_path, capsys):
     scan = sequence / "velodyne" / "000000.bin"
     (sequence / "labels" / "000000.label").write_bytes(b"\0" * 40)   # 10 labels for some 30,000 points

@@ -68,6 +68,16 @@ def _drop_band_statistics(side):
     (lambda side: side.update(feature_spec="m100000-d0.5"), ["feature_spec", "10000"]),
     (lambda side: side.update(postprocess={"k": 10**9}), ["postprocess/k"]),
     (lambda side: side.update(mask_band=False), ["mask_band"]),
+    # a .label keeps the semantic id in its low 16 bits, and each class has its own raw id
+    (lambda side: side["label_codes"].__setitem__(0, 70000), ["label_codes/0", "65535"]),
+    (lambda side: side["label_codes"].__setitem__(1, side["label_codes"][0]), ["label_codes", "non-unique"]),
+    (lambda side: _stats(side)["std"].__setitem__(0, -1.0), ["normalisation/stats/std/0"]),
+    (lambda side: _stats(side)["m2"].__setitem__(0, -1.0), ["normalisation/stats/m2/0"]),
+    (lambda side: _stats(side).update(count=[0] * len(_stats(side)["count"])), ["normalisation/stats/count",
+                                                                               "no training pixel"]),
+    (lambda side: side["class_weights"].update(weights=[1.0]), ["class_weights/weights", "class_names"]),
+    (lambda side: side["class_weights"].update(pixel_counts=[5] * 40), ["class_weights/pixel_counts", "class_names"]),
+    (lambda side: side["class_weights"]["weights"].__setitem__(0, -2.0), ["class_weights/weights/0"]),
 ])
 def test_a_bad_sidecar_is_refused_naming_the_file_and_the_key(model, sidecar_edits, change, words):
     sidecar_edits.refused(load_range_model, sidecar_edits.edited(model, change), *words)

@@ -67,7 +67,7 @@ def add_predict_arguments(p: argparse.ArgumentParser, *, model_help: str | None 
     p.add_argument("--unit", choices=sorted(UNITS_TO_METRES),
                    help="unit of the input coordinates (default metres)")
     p.add_argument("--to-metres", type=_metres_per_unit, metavar="F",
-                   help="metres per coordinate unit (overrides --unit)")
+                   help="metres per coordinate unit, 1e-6 to 1e6 (overrides --unit)")
     p.add_argument("--column", default="class", help="name of the prediction column (Parquet / PLY; "
                    "LAS output always puts it in the classification)")
     p.add_argument("--codes", choices=("auto", "las", "index"), default="auto",
@@ -82,14 +82,24 @@ def add_predict_arguments(p: argparse.ArgumentParser, *, model_help: str | None 
     return p
 
 
+# Metres per coordinate unit, from a micrometre to a thousand kilometres: far beyond any unit
+# a cloud is stored in (mm, feet, m, km). Past them every point's neighbourhood at the model's
+# radii (metres) holds it alone (1e300) or the whole cloud (1e-300): no point classified, exit 0.
+TO_METRES = (1e-6, 1e6)
+
+
 def _metres_per_unit(text: str) -> float:
-    """``--to-metres``: a positive, finite factor (inf or nan makes every coordinate undefined)."""
+    """``--to-metres``: a positive, finite factor within ``TO_METRES`` (inf or nan makes every
+    coordinate undefined)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"metres per coordinate unit must be positive and finite, got {text}")
+    low, high = TO_METRES
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"metres per coordinate unit must be from {low:g} to {high:g}, got {text}")
     return value
 
 

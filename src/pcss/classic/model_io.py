@@ -28,7 +28,8 @@ with a ValueError naming the file and the refused name, before anything named is
 The header is plain JSON, read as input: bounded in size and nesting before it is parsed
 (``pcss.schema.parse_json``), then checked against ``classic_model.schema.yaml`` and for what a
 schema cannot say (``_check_header``: neighbourhoods that read and stay bounded, and give every
-feature column; one LAS code per class), before the pipeline is read. Format 1 files (joblib
+feature column; features of the registry, whose columns are the feature columns; one LAS code
+per class; the header and the pipeline each once in the archive), before the pipeline is read. Format 1 files (joblib
 pickles, not zip archives) and any other file that is not a zip archive are refused from their
 first bytes, never unpickled.
 
@@ -84,6 +85,7 @@ from pcss.errors import ConfigError
 from pcss.features.columns import radius_spec, split_column
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.io.atomic import atomic_path, json_safe
+from pcss.io.inputs import file_problem
 from pcss.schema import load_schema, parse_json, validate_against
 
 FORMAT = "pcss-classic-model"
@@ -218,6 +220,9 @@ def save_model(path: str | Path, model, feature_columns: Sequence[str], class_na
 def load_model(path: str | Path) -> SavedModel:
     """Read a model written by ``save_model``, executing nothing the file names outside
     ``TRUSTED``; ValueError naming the file if it is not one (OSError if it cannot be read)."""
+    problem = file_problem(path)   # before open(): a named pipe would wait for a writer forever
+    if problem is not None:
+        raise _ModelFileError(f"{path}: cannot load the model: {problem}")
     with open(path, "rb") as f:
         head = f.read(len(_ZIP_MAGIC))
         if head != _ZIP_MAGIC:
@@ -257,6 +262,11 @@ def _not_an_archive(path, head: bytes) -> str:
 
 
 def _read_header(zf: zipfile.ZipFile, path) -> dict[str, Any]:
+    names = zf.namelist()
+    twice = [n for n in (HEADER, PIPELINE) if names.count(n) > 1]
+    if twice:   # zipfile reads the last of them, another tool the first: which is the model?
+        raise _ModelFileError(f"{path}: not a readable model file (the archive holds {twice[0]} "
+                              f"{names.count(twice[0])} times; a model file holds it once)")
     info = zf.getinfo(HEADER)                   # KeyError: not one of ours
     if info.file_size > _HEADER_LIMIT:
         raise _ModelFileError(f"{path}: not a readable model file ({HEADER} of {info.file_size} bytes)")
@@ -297,10 +307,31 @@ def _check_header(header: Mapping[str, Any], path) -> None:
         raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: feature_columns {missing[:5]} are not "
                               f"given by its neighbourhoods {list(header['neighbourhoods'])} (scales "
                               f"{sorted(scales)}))")
+    _check_features(header, specs, path)
     codes = (header.get("metadata") or {}).get("las_codes")
     if codes is not None and len(codes) != len(header["class_names"]):
         raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: metadata/las_codes has "
                               f"{len(codes)} codes for the {len(header['class_names'])} class_names)")
+
+
+def _check_features(header: Mapping[str, Any], specs: Sequence[Neighbourhood], path) -> None:
+    """The features are the registry's, and the feature columns are among the columns that
+    ``pcss predict`` computes from them at the neighbourhoods (``spec_columns``): a column it
+    does not compute would fail there, after the cloud's features were computed."""
+    from pcss.features.columns import spec_columns
+    from pcss.features.registry import BY_NAME, resolve
+
+    try:
+        features = resolve(header["features"])
+    except ValueError as exc:
+        raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: features: {exc})") from None
+    given = {n for spec in specs for n in spec_columns(spec, features)} if specs else \
+        {n for n in features if BY_NAME[n].kind == "point"}
+    missing = [c for c in header["feature_columns"] if c not in given]
+    if missing:
+        raise _ModelFileError(f"{path}: not a readable model file ({HEADER}: feature_columns {missing[:5]} are not "
+                              f"among the columns of its features {features[:8]} at its neighbourhoods "
+                              f"{list(header['neighbourhoods'])})")
 
 
 class _TrustedUnpickler(pickle.Unpickler):

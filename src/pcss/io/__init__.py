@@ -103,9 +103,9 @@ def _function(fmt: str, prefix: str, path: Any) -> Callable | None:
 
 def _located(path: str | Path, format: str | None, prefix: str) -> tuple[Path, str, Callable | None]:
     """The existing file, its format and the format's ``<prefix>_<fmt>`` function (or None)."""
-    path = Path(path)
-    if not path.is_file():
-        raise CloudFormatError(path, "file does not exist")
+    from pcss.io.inputs import input_file
+
+    path = input_file(path)   # before any library opens it: a named pipe would hang the read
     fmt = format or infer_format(path)
     return path, fmt, _function(fmt, prefix, path)
 
@@ -183,6 +183,7 @@ def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: s
         offset = [float(v) for v in offset]
         if len(offset) != 3 or not all(map(math.isfinite, offset)):
             raise CloudFormatError(path, f"offset must be three finite numbers, got {offset}")
+        _check_offset(path, offset, meta.get("offset") or [0.0, 0.0, 0.0])
         for axis, value in zip("xyz", offset):
             if value:
                 i = table.column_names.index(axis)
@@ -192,3 +193,16 @@ def _finish(table: pa.Table, path: Path, offset: Sequence[float] | None, unit: s
         meta["offset"] = [p + o for p, o in zip(previous, offset)]
     table = with_metadata(table, meta)
     return validate(table, path)
+
+
+def _check_offset(path: Path, offset: Sequence[float], previous: Sequence[float]) -> None:
+    """ConfigError unless the offset, and the one it makes in the metadata (the file's own plus
+    it), are within the bound that a later read accepts (``pcss.io.own_metadata.MAX_OFFSET``)."""
+    from pcss.io.own_metadata import MAX_OFFSET
+
+    total = [p + o for p, o in zip(previous, offset)]
+    if any(abs(v) > MAX_OFFSET for v in offset):
+        raise ConfigError(f"offset: each of x, y, z must be at most {MAX_OFFSET:g} in size, got {list(offset)}")
+    if any(abs(v) > MAX_OFFSET for v in total):
+        raise ConfigError(f"offset: {list(offset)} plus the offset {list(previous)} of {path} is {total}, "
+                          f"beyond the {MAX_OFFSET:g} an offset may be")

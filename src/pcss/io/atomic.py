@@ -36,7 +36,7 @@ import socket
 import stat
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 try:
     import fcntl
@@ -277,15 +277,29 @@ def refuse_overwriting_inputs(output: str | Path, *inputs: str | Path | None) ->
     """ConfigError when ``output`` would replace one of ``inputs``: the same path once links are
     resolved, or the same file under another name (a hard link). Call it before any work, so
     that a command refused leaves everything as it was."""
+    refuse_overwriting([output], inputs)
+
+
+def refuse_overwriting(outputs: Iterable[str | Path], inputs: Iterable[str | Path | None]) -> None:
+    """``refuse_overwriting_inputs`` for many outputs at once (a folder of scans and their labels):
+    each output against every input, by real path (every link resolved, on either side, in any
+    folder of the path) and by file identity, in one pass over each list."""
     from pcss.errors import ConfigError
 
-    out = Path(output)
+    real: dict[str, str] = {}
+    ident: dict[tuple[int, int], str] = {}
     for given in inputs:
         if given is None:
             continue
-        source = Path(given)
-        same = out.resolve() == source.resolve()
-        if not same and out.exists() and source.exists():
-            same = os.path.samefile(out, source)
-        if same:
-            raise ConfigError(f"{output}: the output is the input {given}; write to another file")
+        real.setdefault(os.path.realpath(given), str(given))
+        with contextlib.suppress(OSError):
+            found = os.stat(given)
+            ident.setdefault((found.st_dev, found.st_ino), str(given))
+    for output in outputs:
+        same = real.get(os.path.realpath(output))
+        if same is None:
+            with contextlib.suppress(OSError):
+                found = os.stat(output)
+                same = ident.get((found.st_dev, found.st_ino))
+        if same is not None:
+            raise ConfigError(f"{output}: the output is the input {same}; write to another file")

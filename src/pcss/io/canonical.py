@@ -160,6 +160,9 @@ def validate(table: pa.Table, source: Any = None) -> pa.Table:
         raise CloudFormatError(source, f"missing column(s) {missing}")
     if len(set(names)) != len(names):
         raise CloudFormatError(source, f"duplicate column names in {names}")
+    blank = [i for i, n in enumerate(names) if not n.strip()]
+    if blank:   # no command can name such a column, and LAS or PLY cannot store it
+        raise CloudFormatError(source, f"column {blank[0]} (counting from 0) has an empty name")
     for name in names:
         actual = table.schema.field(name).type
         expected = COLUMN_TYPES.get(name)

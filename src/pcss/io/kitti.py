@@ -14,6 +14,7 @@ wrong, DATASETS.md is right.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -23,6 +24,7 @@ import pyarrow as pa
 from pcss.errors import CloudFormatError
 from pcss.io.atomic import atomic_path
 from pcss.io.canonical import make_table
+from pcss.io.inputs import input_file
 
 _POINT_BYTES = 16  # 4 x float32
 # scan folder -> label folder, for the SemanticKITTI and RELLIS-3D layouts.
@@ -70,11 +72,13 @@ def find_labels(path: Path) -> Path | None:
     folder = LABEL_FOLDERS.get(path.parent.name)
     if folder is not None:
         candidates.append(path.parent.parent / folder / (path.stem + ".label"))
-    return next((c for c in candidates if c.is_file()), None)
+    # anything under the name (a folder, a named pipe, a broken link) is found, then refused by
+    # _labels naming it: read as "no labels" it would give a scan without its truth silently
+    return next((c for c in candidates if os.path.lexists(c)), None)
 
 
 def _points(path: Path) -> np.ndarray:
-    size = path.stat().st_size
+    size = input_file(path).stat().st_size   # a folder or a named pipe under a scan's name: named
     if size == 0:
         raise CloudFormatError(path, "empty file (no points)")
     if size % _POINT_BYTES:
@@ -85,8 +89,9 @@ def _points(path: Path) -> np.ndarray:
 
 
 def _labels(labels: Path, count: int, scan: Path) -> np.ndarray:
-    if not labels.is_file():
+    if not os.path.lexists(labels):
         raise CloudFormatError(labels, f"label file for {scan} does not exist")
+    input_file(labels)
     size = labels.stat().st_size
     if size % 4:
         raise CloudFormatError(labels, f"truncated label file: {size} bytes is not a multiple of 4 (uint32)")

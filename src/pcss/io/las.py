@@ -34,6 +34,7 @@ from pcss.io.atomic import atomic_path
 from pcss.io.canonical import (COLUMN_TYPES, DEFAULT_METADATA, check_coordinates, coordinates,
                                 make_table, metadata, numpy_values)
 from pcss.io.own_metadata import GEOTIFF_RECORDS, MAX_NAME, check_metadata, parse_object
+from pcss.io.tiles import RESERVED
 
 # Standard LAS dimensions that are canonical columns under the same name.
 _DIRECT = ("intensity", "return_number", "number_of_returns", "gps_time", "red", "green", "blue", "nir")
@@ -53,6 +54,15 @@ _PCSS_KEYS = ("classification", "metadata")
 # a column of no canonical meaning (a prediction named by the user). Never a canonical column of
 # another meaning (x, intensity, gps_time...): the classification would take that column's place.
 _CLASSIFICATION_COLUMNS = ("label", "class")
+# laspy's own names of the fields of every point format: the raw records (X, Y, Z, bit_fields,
+# raw_classification, classification_flags) and the dimensions and bit fields it reads out of
+# them (classification, synthetic, user_data, point_source_id...). A column of the same name
+# cannot be an extra-bytes dimension (laspy fails inside: "field 'X' occurs more than once", or
+# it writes into the bits of the standard field), nor the classification's column (it would
+# take that field's place).
+_LAS_FIELD_NAMES = frozenset(name for fmt in map(laspy.PointFormat, range(11))
+                             for name in (*fmt.dimension_names, *fmt.dtype().names))
+_EXTRA_NAME_BYTES = 32   # an extra-bytes dimension's name (LAS 1.4, Table 24)
 _GEOTIFF_RECORDS = tuple(map(int, GEOTIFF_RECORDS))
 _MAX_VLR_BYTES = 65000
 # Point formats each version may hold (LAS specifications 1.2, 1.3, 1.4).
@@ -252,6 +262,10 @@ def _classification_problem(name: Any, extra_bytes: Any = ()) -> str | None:
     if name in COLUMN_TYPES and name not in _CLASSIFICATION_COLUMNS:
         return (f"names {name!r}, a canonical column of another meaning: the classification would "
                 f"take its place (allowed: {list(_CLASSIFICATION_COLUMNS)} or a non-canonical name)")
+    if name in _LAS_FIELD_NAMES or name in RESERVED:
+        what = "a field of laspy's LAS point records" if name in _LAS_FIELD_NAMES else "a tile's own column"
+        return (f"names {name!r}, {what}: the classification would take its place (allowed: "
+                f"{list(_CLASSIFICATION_COLUMNS)} or another name)")
     if name in extra_bytes:
         return f"names {name!r}, which is also an extra-bytes dimension of the file"
     return None
@@ -355,6 +369,7 @@ def write_las(table: pa.Table, path: str | Path, classification: str | None = "c
     header = _header(path, table, meta, fmt, version, source)
     used = _standard_columns_used(table, header.point_format, source)
     extras = [name for name in table.column_names if name not in used]
+    _check_extra_names(path, extras, header.point_format)
     if extras:
         params = [laspy.ExtraBytesParams(name=n, type=_numpy_type(table, n)) for n in extras]
         _write_guard(path, lambda: header.add_extra_dims(params))  # e.g. names over 32 bytes
@@ -365,6 +380,22 @@ def write_las(table: pa.Table, path: str | Path, classification: str | None = "c
     data = laspy.LasData(header=header, points=record)
     with atomic_path(path) as tmp:
         _write_guard(path, lambda: data.write(str(tmp), do_compress=path.suffix.lower() == ".laz"))
+
+
+def _check_extra_names(path: Path, extras: list[str], fmt: laspy.PointFormat) -> None:
+    """CloudFormatError naming the column when one cannot be an extra-bytes dimension: a name
+    of one of the point format's own fields (``_LAS_FIELD_NAMES``; another format's, such as
+    ``red`` in format 6, is free), or one that the 32 bytes of its record cannot hold. Refused,
+    not renamed: a renamed column would come back under another name."""
+    own = laspy.PointFormat(fmt.id)   # the standard fields alone, whatever was added to ``fmt``
+    taken = {*own.dimension_names, *own.dtype().names}
+    for name in extras:
+        if name in taken:
+            raise CloudFormatError(path, f"column {name!r} cannot be written to LAS (point format {fmt.id}): "
+                                         "laspy names a field of the point records so; rename the column")
+        if not name or len(name.encode("utf-8", "surrogateescape")) > _EXTRA_NAME_BYTES:
+            raise CloudFormatError(path, f"column {name[:60]!r} cannot be written to LAS: an extra-bytes "
+                                         f"dimension's name is 1 to {_EXTRA_NAME_BYTES} bytes (UTF-8)")
 
 
 def _write_guard(path: Path, action) -> None:
@@ -440,7 +471,13 @@ def _scales_offsets(path: Path, table: pa.Table, las_meta: dict) -> tuple[np.nda
     xyz = [numpy_values(table.column(a)) for a in "xyz"]
     if las_meta.get("scales") and las_meta.get("offsets"):
         scales, offsets = np.asarray(las_meta["scales"], float), np.asarray(las_meta["offsets"], float)
-        if all(_fits_int32(v, s, o) for v, s, o in zip(xyz, scales, offsets)):
+        # The metadata's scales are the source file's, or any positive number in an edited file
+        # (pcss.io.own_metadata checks no more). Used only where they hold this cloud: within
+        # 32 bits (a too fine step does not), and no coarser than the coarsest step chosen below
+        # (at 1e300 every coordinate is stored as 0). Otherwise the steps are chosen as for a
+        # table without a source file: a refusal would stop a command over a number the file
+        # needs none of, and the fallback is what a too fine scale already gets.
+        if all(s <= _COARSEST_SCALE and _fits_int32(v, s, o) for v, s, o in zip(xyz, scales, offsets)):
             return scales, offsets
     # halves first: min + max of coordinates near the float64 limit would overflow to inf
     offsets = np.array([np.round(v.min() / 2 + v.max() / 2) if v.size else 0.0 for v in xyz])

@@ -36,6 +36,11 @@ MAX_NAME = 255          # characters of a column name
 MAX_CLASSES = 65536
 GEOTIFF_RECORDS = ("34735", "34736", "34737")   # GeoKeyDirectory, doubles, ASCII params
 MAX_VLR_BYTES = 65535
+# The bound of a table's ``offset`` (the model sidecars' too), in the cloud's units: UTM and
+# state-plane coordinates are below 1e8. Commands add it back to the coordinates (pcss predict,
+# the height feature), whose float64 steps then exceed metres: at 1e300 every point of a cloud
+# becomes the same number.
+MAX_OFFSET = 1e9
 
 
 def _brief(value: Any) -> str:
@@ -145,13 +150,14 @@ def json_object(value: Any) -> str | None:
     return None if isinstance(value, dict) else f"must be a JSON object, got {_brief(value)}"
 
 
-def numbers(count: int, positive: bool = False) -> Check:
-    """A list of ``count`` finite numbers (each > 0 with ``positive``)."""
-    what = f"{count} {'positive ' if positive else ''}finite numbers"
+def numbers(count: int, positive: bool = False, bound: float | None = None) -> Check:
+    """A list of ``count`` finite numbers (each > 0 with ``positive``; |v| <= ``bound``)."""
+    what = f"{count} {'positive ' if positive else ''}finite numbers" + \
+        ("" if bound is None else f" of at most {bound:g} in size")
 
     def check(value: Any) -> str | None:
         ok = isinstance(value, list) and len(value) == count and all(
-            _finite(v) and (v > 0 or not positive) for v in value)
+            _finite(v) and (v > 0 or not positive) and (bound is None or abs(v) <= bound) for v in value)
         return None if ok else f"must be {what}, got {_brief(value)}"
     return check
 
@@ -205,6 +211,10 @@ def _geotiff(value: Any) -> str | None:
 LAS_FIELDS: dict[str, Check] = {
     "version": string(pattern=r"1\.[0-4]"),
     "point_format": integer(0, 10),
+    # The source file's header values, whatever they are (a LAS file may hold coordinates near
+    # 1e308, offset alike). pcss.io.las's writer uses them only where they hold the cloud: a
+    # step no coarser than its own coarsest and the coordinates within 32 bits of it (so that no
+    # offset can collapse the points); otherwise it picks its own, as for a table of no file.
     "scales": numbers(3, positive=True),
     "offsets": numbers(3),
     "creation_date": optional(_iso_date),
@@ -217,7 +227,7 @@ TABLE_FIELDS: dict[str, Check] = {
     "dataset": optional(string(MAX_NAME)),
     "source": _source,   # a file name; a feature table's: its cloud's keys
     "unit": _unit,
-    "offset": numbers(3),
+    "offset": numbers(3, bound=MAX_OFFSET),
     "crs": optional(string()),
     "class_names": optional(_class_names),
     "native_classes": optional(json_object),

@@ -73,6 +73,7 @@ def read_ply(path: str | Path, fields: Mapping[str, str | None] | None = None, *
 def _vertex(path: Path) -> tuple[plyfile.PlyElement, list[str]]:
     if path.stat().st_size == 0:
         raise CloudFormatError(path, "empty file (no PLY header)")
+    _check_counts(path)
     try:
         data = plyfile.PlyData.read(str(path))  # binary bodies are memory-mapped, then copied
     except _PARSE_ERRORS as exc:
@@ -81,6 +82,36 @@ def _vertex(path: Path) -> tuple[plyfile.PlyElement, list[str]]:
         elements = [e.name for e in data.elements]
         raise CloudFormatError(path, f"PLY file has no 'vertex' element (elements: {elements})")
     return data["vertex"], list(data.comments)
+
+
+def _check_counts(path: Path) -> None:
+    """CloudFormatError when the header's element counts need more bytes than the file holds
+    after it. plyfile allocates each element's rows from its count before it reads them (ASCII,
+    or binary with list properties): a count of 10^12 is a MemoryError before the first row."""
+    with open(path, "rb") as stream:
+        try:
+            header = plyfile.PlyData._parse_header(stream)
+        except _PARSE_ERRORS as exc:
+            raise CloudFormatError(path, f"not a readable PLY file ({exc})") from exc
+        body = path.stat().st_size - stream.tell()
+    needed = 0
+    for element in header.elements:
+        row = _least_row_bytes(element, header.text)
+        needed += element.count * row
+        if needed > body + header.text:   # the last ASCII row may end without its line end
+            raise CloudFormatError(path, f"not a readable PLY file (truncated, or a false header: it says "
+                                         f"{element.count} {element.name!r} rows of at least {row} bytes each, "
+                                         f"and the file holds {body} bytes after the header)")
+
+
+def _least_row_bytes(element: plyfile.PlyElement, text: bool) -> int:
+    """The fewest bytes a row of ``element`` takes: each value's binary size (a list's, its
+    length's), or in ASCII one character and a separator per value; at least 1."""
+    if text:
+        return max(1, 2 * len(element.properties))
+    sizes = [np.dtype(p.len_dtype if isinstance(p, plyfile.PlyListProperty) else p.val_dtype).itemsize
+             for p in element.properties]
+    return max(1, sum(sizes))
 
 
 def _own_comments(path: Path, comments: list[str],
@@ -207,9 +238,12 @@ def write_ply(table: pa.Table, path: str | Path, binary: bool = True, pcss_comme
     third-party export (the default field map applies on reading; dtypes are the compact ones).
     """
     path = Path(path)
-    spaced = [name for name in table.column_names if not name or any(c.isspace() for c in name)]
-    if spaced:
-        raise CloudFormatError(path, f"PLY property names cannot hold whitespace: {spaced}")
+    # a PLY header is ASCII text, one word per name: plyfile fails on anything else deep inside
+    bad = [name for name in table.column_names
+           if not name or not (name.isascii() and name.isprintable()) or any(c.isspace() for c in name)]
+    if bad:
+        raise CloudFormatError(path, f"PLY property names must be printable ASCII without whitespace: "
+                                     f"{[b[:60] for b in bad[:5]]}")
     arrays = [(name, _compact(path, name, table.column(name).to_numpy())) for name in table.column_names]
     data = np.empty(table.num_rows, dtype=[(name, values.dtype) for name, values in arrays])
     for name, values in arrays:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -48,33 +49,39 @@ def add_label_frames_parser(subparsers: argparse._SubParsersAction) -> argparse.
 
 
 def scans(path: Path) -> list[Path]:
+    from pcss.io.inputs import input_file
+
     if path.is_dir():
         found = sorted(path.glob("*.bin"))
         if not found:
             raise CloudFormatError(path, "folder holds no .bin scans")
-        return found
-    if not path.is_file():
-        raise CloudFormatError(path, "file does not exist")
-    return [path]
+        return found   # each one is checked as it is read: a bad one is named, the others labelled
+    return [input_file(path)]
 
 
 def label_targets(inputs: list[Path], out: Path, model: str) -> list[Path]:
     """The .label file of each scan in ``out``; ConfigError before any work when one would
-    replace a file the command reads, or the ground truth of its scan (its own .label, in the
-    scan's label folder or beside it, where it would also be read as the truth afterwards)."""
-    from pcss.io.atomic import refuse_overwriting_inputs
+    replace a file the command reads, or the ground truth of any scan (its own .label, in the
+    scan's label folder or beside it, where it would also be read as the truth afterwards).
+
+    Compared by real path: a scan reached through a link (the folder given, or the scan itself)
+    has its ground truth beside its target, so each scan's truth is looked for both where its
+    given path and where its real path put it."""
+    from pcss.io.atomic import refuse_overwriting
     from pcss.io.kitti import label_path_for
 
     sidecar = Path(model).with_suffix(".json")
-    found = []
+    read = [model, sidecar]
     for scan in inputs:
-        target = out / f"{scan.stem}.label"
-        refuse_overwriting_inputs(target, scan, model, sidecar, label_path_for(scan), scan.with_suffix(".label"))
-        found.append(target)
-    return found
+        for path in dict.fromkeys((scan, Path(os.path.realpath(scan)))):
+            read += [path, label_path_for(path), path.with_suffix(".label")]
+    targets = [out / f"{scan.stem}.label" for scan in inputs]
+    refuse_overwriting(targets, read)
+    return targets
 
 
 def run_label_frames(args: argparse.Namespace) -> None:
+    from pcss.io.inputs import input_file, optional_input_file
     from pcss.train import pick_device
 
     logging.basicConfig(level=logging.INFO, format="pcss label-frames: %(message)s")
@@ -83,6 +90,8 @@ def run_label_frames(args: argparse.Namespace) -> None:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: output must be a folder")
     outputs = label_targets(inputs, out, args.model)
+    input_file(args.model, cloud=False)   # before torch opens them: a named pipe would hang the read
+    optional_input_file(Path(args.model).with_suffix(".json"), cloud=False)
     if args.threads:
         import torch
         torch.set_num_threads(args.threads)

@@ -47,6 +47,9 @@ def check_range_sidecar(sidecar: Mapping[str, Any]) -> None:
     agree("architecture/n_classes", arch["n_classes"], "the number of class_names", n_classes)
     if sidecar["label_codes"] is not None:
         agree("label_codes (one per class)", len(sidecar["label_codes"]), "the number of class_names", n_classes)
+    for key in ("weights", "pixel_counts"):   # the loss's weights, one per class
+        agree(f"class_weights/{key} (one per class)", len(sidecar["class_weights"][key]),
+              "the number of class_names", n_classes)
     _check_stats(sidecar["normalisation"], bands)
     _check_projection(sidecar["projection"], sidecar["sensor_grid"])
     check_neighbourhood(sidecar["feature_spec"], "feature_spec")
@@ -64,6 +67,8 @@ def _check_stats(normalisation: Mapping[str, Any], bands: Sequence[str]) -> None
     missing = [b for b in bands if b not in stats["names"]]
     if missing:
         raise ValueError(f"normalisation/stats/names {stats['names']} has no statistics for band(s) {missing}")
+    if not any(stats["count"]):   # statistics of no pixel: every band's mean and spread undefined
+        raise ValueError(f"normalisation/stats/count {stats['count']}: the statistics are of no training pixel")
 
 
 def _check_projection(projection: Mapping[str, Any], sensor_grid: Mapping[str, Any] | None) -> None:

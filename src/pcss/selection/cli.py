@@ -15,11 +15,13 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pcss.errors import CloudFormatError, ConfigError
 from pcss.io.atomic import refuse_overwriting_inputs
+from pcss.io.inputs import column_name, comma_list, input_file
 from pcss.selection.config import load_subsets_config
 from pcss.selection.data import feature_columns
 from pcss.selection.files import write_scores_json
@@ -46,8 +48,7 @@ def add_rank_parser(subparsers: argparse._SubParsersAction) -> argparse.Argument
 
 
 def _read_table(path: str, columns: list[str] | None = None) -> pa.Table:
-    if not Path(path).is_file():
-        raise CloudFormatError(path, "file does not exist")
+    input_file(path)
     try:
         schema = pq.read_schema(path)
         missing = [c for c in columns or [] if c not in schema.names]
@@ -71,16 +72,28 @@ def _settings(args: argparse.Namespace, methods: list[str]) -> dict[str, dict]:
     return settings
 
 
+def _check_ignore_class(ignore: int | None, classes: pa.ChunkedArray) -> None:
+    """ConfigError unless ``--ignore-class`` is a value the label column can hold: one it cannot
+    (99999999999999999999 in int32) leaves out nothing, silently."""
+    kind = classes.type
+    if ignore is None or not pa.types.is_integer(kind):
+        return
+    info = np.iinfo(kind.to_pandas_dtype())
+    if not info.min <= ignore <= info.max:
+        raise ConfigError(f"--ignore-class: {ignore} does not fit the label column ({kind}: {info.min}..{info.max})")
+
+
 def run_rank(args: argparse.Namespace) -> None:
     refuse_overwriting_inputs(args.out, args.features, args.labels_from,
                               args.config if args.config and Path(args.config).suffix else None)
     if args.seed is not None and not 0 <= args.seed <= MAX_SEED:
         raise ConfigError(f"--seed: a seed from 0 to {MAX_SEED}, got {args.seed}")
-    methods = [m.strip() for m in args.method.split(",") if m.strip()]
+    methods = comma_list("--method", args.method)
     unknown = [m for m in methods if m not in SCORERS]
-    if unknown or not methods:
+    if unknown:
         raise ConfigError(f"--method: unknown scorer(s) {unknown}; known: {list(SCORERS)}")
-    columns = [c.strip() for c in args.columns.split(",")] if args.columns else None
+    column_name("--label", args.label)
+    columns = comma_list("--features", args.columns, columns=True) if args.columns is not None else None
     if args.labels_from:
         table = _read_table(args.features, columns)
         classes = _read_table(args.labels_from, [args.label]).column(args.label)
@@ -93,6 +106,7 @@ def run_rank(args: argparse.Namespace) -> None:
             raise CloudFormatError(args.features, f"no label column {args.label!r} (has {table.column_names})")
         classes = table.column(args.label)
     columns = columns or feature_columns(table, exclude=[args.label])
+    _check_ignore_class(args.ignore_class, classes)
     rankings = score(table, classes.to_numpy(zero_copy_only=False), methods, _settings(args, methods),
                      columns=columns, ignore_class=args.ignore_class, source=args.features)
     write_scores_json(args.out, rankings)

@@ -11,12 +11,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from pcss.datasets.registry import check_name
 from pcss.errors import ConfigError
 from pcss.features.columns import column, scale_of
-from pcss.schema import builtin, load_schema, load_yaml, validate_against
+from pcss.io.inputs import input_file
+from pcss.schema import builtin, load_schema, read_yaml, validate_against
 
 BUILTIN_SUBSETS = builtin("subsets")
 
@@ -72,14 +71,8 @@ def load_subsets_config(path: str | Path) -> SubsetsConfig:
     if not path.suffix and not path.exists():   # a dataset's name, never a way out of the folder
         check_name(str(path), "subsets config")
         path = BUILTIN_SUBSETS / f"{path}.yaml"
-    try:
-        with open(path) as fh:
-            document = load_yaml(fh)
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read subsets config ({exc})") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
-    return subsets_config_from_dict(document, str(path))
+    input_file(path, cloud=False)   # before open(): a named pipe would wait for a writer forever
+    return subsets_config_from_dict(read_yaml(path, "subsets config"), str(path))
 
 
 def subsets_config_from_dict(document: Any, where: str = "subsets config") -> SubsetsConfig:

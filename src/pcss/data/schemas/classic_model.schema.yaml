@@ -3,8 +3,9 @@ title: header.json of a pcss classic model file (.pcssmodel, format 2)
 description: >
   What pcss.classic.model_io.save_model writes beside the pipeline. A header is input (a file can
   be edited or crafted): load_model checks the format and its version first, then this schema,
-  then what a schema cannot say (each neighbourhood reads and is bounded, the neighbourhoods give
-  every feature column, one LAS code per class). The metadata is free (the writer's record:
+  then what a schema cannot say (each neighbourhood reads and is bounded, the features are the
+  registry's, their columns at the neighbourhoods give every feature column, one LAS code per
+  class). The metadata is free (the writer's record:
   the workflow's training statistics, timings, parameters...), except for the keys pcss predict
   reads from it: ground (the ground filter's settings), las_codes and normalisation.
 type: object
@@ -47,9 +48,27 @@ properties:
         type: [object, "null"]
         properties:
           mode: {enum: [train, per_cloud_zscore, per_cloud_minmax]}
+          train_stats:
+            description: >
+              pcss.classic.normalise.CloudStats.as_dict of the training cloud: per feature column
+              its count, mean, std, min and max (null where undefined: a column of no value).
+            type: [object, "null"]
+            maxProperties: 4096
+            additionalProperties:
+              type: object
+              additionalProperties: false
+              required: [count, mean, std, min, max]
+              properties:
+                count: {type: integer, minimum: 0}
+                mean: {type: [number, "null"]}
+                std: {type: [number, "null"], minimum: 0}
+                min: {type: [number, "null"]}
+                max: {type: [number, "null"]}
 $defs:
   version: {type: [string, "null"], maxLength: 200}
   names:
+    description: Each name once (a column or class given twice is ambiguous).
     type: array
     items: {type: string, minLength: 1, maxLength: 200}
     maxItems: 4096
+    uniqueItems: true

@@ -56,7 +56,10 @@ properties:
         maxItems: 8
       grid: {type: number, minimum: 0.001, maximum: 10}
       noise: {type: [number, "null"], minimum: 0, maximum: 10}
-      threshold: {type: number, exclusiveMinimum: 0, maximum: 10}
+      # At least 0.001 (the points config's bound too, points.schema.yaml): every possibility
+      # starts below 0.001 (pcss.points.sampling), so the pass then ends only when every point
+      # was in a patch; at 1e-300 it ends before the first patch, with no point predicted.
+      threshold: {type: number, minimum: 0.001, maximum: 10}
       smoothing: {type: number, minimum: 0, exclusiveMaximum: 1}
       recenter:
         type: array

@@ -121,7 +121,7 @@ properties:
                default: [4, 4, 4, 4, 2]}
       grid: {type: number, minimum: 0.001, maximum: 10, default: 0.05}
       noise: {type: [number, "null"], minimum: 0, maximum: 10, default: null}
-      threshold: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.5}
+      threshold: {type: number, minimum: 0.001, maximum: 10, default: 0.5}
       smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.95}
       recenter:
         description: >

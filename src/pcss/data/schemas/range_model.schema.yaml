@@ -6,8 +6,9 @@ description: >
   loading and labelling allocate sane: the image size, the channels (base_channels scales every
   width: 64 is the published architecture), the CRF's steps and the KNN post-processing.
   pcss.range.evaluation.check_range_sidecar checks what must agree (in_channels = the bands +
-  the mask, n_classes = the class names = the raw label codes, statistics for every band, the
-  image size, the sensor grid's rings, the feature spec).
+  the mask, n_classes = the class names = the raw label codes = the class weights and pixel
+  counts, statistics for every band and of some training pixel, the image size, the sensor
+  grid's rings, the feature spec).
 required: [entry, bands, mask_band, normalisation, projection, feature_spec, sensor_grid, label_codes, loss,
            class_weights, setting, setting_label, train_frames, val_frames]
 properties:
@@ -50,8 +51,8 @@ properties:
           names: {type: array, items: {$ref: "#/$defs/band"}, uniqueItems: true, maxItems: 13}
           count: {$ref: "#/$defs/counts"}
           mean: {$ref: "#/$defs/optional_numbers"}
-          std: {$ref: "#/$defs/optional_numbers"}
-          m2: {$ref: "#/$defs/optional_numbers"}
+          std: {$ref: "#/$defs/spreads"}
+          m2: {$ref: "#/$defs/spreads"}
   projection:
     description: pcss.range.projection's to_dict (angles, spherical; sensor, the sensor's own grid).
     type: object
@@ -79,10 +80,14 @@ properties:
       columns: {type: integer, minimum: 1, maximum: 65536}
       order: {enum: [column_major, row_major]}
   label_codes:
-    description: The raw label id of each class (a .label file's uint32), or null.
+    description: >
+      The raw label id of each class, or null: each class's own (the lowest raw id of its
+      class), written as the semantic id, the low 16 bits of a .label file's uint32 (the high 16
+      are the instance).
     type: [array, "null"]
-    items: {type: integer, minimum: 0, maximum: 4294967295}
+    items: {type: integer, minimum: 0, maximum: 65535}
     maxItems: 1024
+    uniqueItems: true
   loss: {enum: [cross_entropy, focal, cross_entropy+lovasz]}
   class_weights:
     type: object
@@ -90,7 +95,7 @@ properties:
     required: [formula, weights, pixel_counts]
     properties:
       formula: {enum: [median_frequency, inverse_frequency, inverse_log, none]}
-      weights: {$ref: "#/$defs/numbers"}
+      weights: {type: array, items: {type: number, minimum: 0}, maxItems: 1024}
       pixel_counts: {$ref: "#/$defs/counts"}
   setting: {$ref: "#/$defs/text"}
   setting_label: {$ref: "#/$defs/text"}
@@ -111,3 +116,8 @@ $defs:
     enum: [x, y, z, range, intensity, linearity, planarity, sphericity, omnivariance, anisotropy,
            eigenentropy, surface_variation, normal_angle]
   optional_numbers: {type: array, items: {type: [number, "null"]}, maxItems: 13}
+  spreads:
+    description: A band's standard deviation or sum of squared deviations (null where undefined).
+    type: array
+    items: {type: [number, "null"], minimum: 0}
+    maxItems: 13
