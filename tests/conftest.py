@@ -14,6 +14,13 @@ def shared_data_dir() -> Path:
     return Path(os.environ.get("PCSS_SHARED_DATA", REPO.parent / "shared" / "data")).resolve()
 
 
+# Under pytest-xdist each worker shares the cores with the others: its OpenMP / torch threads
+# default to its share (unless OMP_NUM_THREADS says otherwise), so that the workers' thread pools
+# do not spin against each other (set before any test imports torch or numpy's BLAS).
+_WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
+if _WORKERS > 1 and "OMP_NUM_THREADS" not in os.environ:
+    os.environ["OMP_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // _WORKERS))
+
 # The library's own default for the samples is inside the working directory; where the team's
 # folder is beside the checkout, the tests (and the workflows they start) read it from there.
 if (shared_data_dir() / "README.md").is_file():
@@ -40,6 +47,21 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture()
+def no_hang():
+    """Fail, rather than hang, a test whose command waits on a named pipe (60 s)."""
+    import signal
+
+    def stop(*_):
+        raise TimeoutError("the command waited on a named pipe")
+
+    before = signal.signal(signal.SIGALRM, stop)
+    signal.alarm(60)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, before)
 
 
 class SidecarEdits:
@@ -147,3 +169,18 @@ def _places(node, path=()):
 @pytest.fixture()
 def sidecar_edits(tmp_path) -> SidecarEdits:
     return SidecarEdits(tmp_path)
+
+
+# The files that run a whole workflow, longest first: scheduled before the rest, so that under
+# pytest-xdist (one file per worker at a time) the demo's run overlaps the short tests instead of
+# starting after them. The order inside a file is kept.
+_FIRST = ("workflow/test_demo.py", "workflow/test_classic_workflow.py", "workflow/test_own_data.py",
+          "range/test_real_frames.py", "workflow/test_ranking_workflow.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item) -> int:
+        path = item.nodeid.split("::")[0]
+        return next((i for i, name in enumerate(_FIRST) if path.endswith(name)), len(_FIRST))
+
+    items.sort(key=rank)

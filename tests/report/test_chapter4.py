@@ -192,6 +192,14 @@ def test_an_spg_document_fills_the_spg_table(tmp_path):
     assert "T9" not in not_run(df)
 
 
+def test_a_superpoint_networks_table_prints_its_partitions_oracle_oa(tmp_path):
+    path = _doc(tmp_path, "spg", "T9", [5, 5, 5, 5, 5, 5, 5, 5], label="SPG")
+    doc = {**read_metrics(path), "test_pass": {"oracle_oa": 0.9876}}
+    df = class_table([doc], "spg", "4.2")
+    assert df.at["T9", ("oracle OA", "run")] == 98.8 and df.at["T1", ("oracle OA", "run")] == NOT_RUN
+    assert ("oracle OA", "run") not in class_table([read_metrics(path)], "spg", "4.2").columns
+
+
 def test_demo_classes_and_subsets_outside_the_thesis(tmp_path):
     names = [*TORONTO, "sidewalk", "curb"]
     docs = [read_metrics(_doc(tmp_path, "randlanet", s, [9] * 10, names, "synthetic_mls"))

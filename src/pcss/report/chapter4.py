@@ -12,7 +12,9 @@ SZTAKI-CityMLS's (4.3 / 4.7, 4.4 / 4.8) or Paris's (4.5 / 4.9, 4.6 / 4.10); any 
 (the demo's synthetic street) takes Toronto-3D's. Each table has one row per subset (the
 published subsets first, in the thesis's order, then the run's others), per class the run's
 IoU beside the published one, then mIoU and M.A. (mean accuracy, i.e. mean recall) likewise and
-the run's OA; a subset without a document reads "not run" in every run cell. A network of the
+the run's OA (and, for a superpoint network, the partition's oracle OA: what a perfect
+classifier of its superpoints would score); a subset without a document reads "not run" in
+every run cell. A network of the
 layout with no documents at all (SPG, until the points stage has it) gets the published table
 with "not run" beside it and no figure; the same code fills it once its documents appear.
 Documents of a method outside the layout get an unnumbered table and figure of their own.
@@ -45,6 +47,9 @@ LAYOUTS: dict[str, dict[str, Any]] = {
 DEFAULT_LAYOUT = "toronto3d"   # other datasets (the demo's synthetic street): Toronto-3D's
 SUMMARY = ("mIoU", "M.A.")     # the printed summary columns, after the classes
 NOT_RUN = "not run"
+# A superpoint network's (SPG's) upper bound: every point labelled with its superpoint's majority
+# class, the OA of a perfect classifier of those superpoints (its documents' test_pass/oracle_oa)
+ORACLE = "oracle OA"
 MAX_PANEL_POINTS = 100_000
 
 
@@ -118,9 +123,16 @@ def class_table(docs: Sequence[Mapping[str, Any]], network: str, table: str | No
         data[(col, "thesis")] = [ref.at[r, col] if ref is not None and r in ref.index and col in ref.columns
                                  else np.nan for r in rows]
     data[("OA", "run")] = [_run_value(runs.get(r), "OA") for r in rows]
+    if any(_oracle(d) is not None for d in runs.values()):     # a superpoint network's upper bound
+        data[(ORACLE, "run")] = [NOT_RUN if r not in runs else round(_pct(_oracle(runs[r])), 1) for r in rows]
     df = pd.DataFrame(data, index=pd.Index(rows, name="subset"), dtype=object)
     df.columns = pd.MultiIndex.from_tuples(df.columns, names=["class", "value"])
     return df
+
+
+def _oracle(doc: Mapping[str, Any]):
+    """The partition's oracle OA of a superpoint network's run (None for other networks)."""
+    return (doc.get("test_pass") or {}).get("oracle_oa")
 
 
 def _run_value(doc: Mapping[str, Any] | None, column: str):
