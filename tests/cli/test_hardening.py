@@ -94,6 +94,7 @@ def test_features_of_a_cloud_without_points(empty_las, tmp_path, capsys, suffix)
     (["--radii", "1", "--threads", "-2"], f"--threads: {THREADS}, got -2"),
     (["--radii", "1", "--threads", "0"], f"--threads: {THREADS}, got 0"),
     (["--radii", "1", "--threads", "99999999999999999999"], f"--threads: {THREADS}"),
+    (["--radii", "1", "--features", "linearity", "planarity", "linearity"], "--features: linearity given more"),
 ])
 def test_features_refuses_absurd_numbers(cloud, tmp_path, capsys, options, words):
     out = tmp_path / "features.parquet"

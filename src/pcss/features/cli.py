@@ -21,6 +21,7 @@ from pcss.features.compute import column_names, compute_features, feature_batche
 from pcss.features.neighbourhoods import Neighbourhood
 from pcss.features.registry import resolve
 from pcss.io.atomic import refuse_overwriting_inputs
+from pcss.io.inputs import unique
 from pcss.io.canonical import arrow_array, coordinates, numpy_values
 from pcss.io.units import UNITS_TO_METRES
 
@@ -52,7 +53,7 @@ def run_features(args: argparse.Namespace) -> None:
     refuse_overwriting_inputs(args.output, args.input)
     specs = specs_from_args(args)
     try:
-        names = resolve(args.features)
+        names = resolve(unique("--features", args.features) if args.features else args.features)
     except ValueError as exc:
         raise ConfigError(f"--features: {exc}") from None
     parquet = _writes_parquet(args.output)
