@@ -209,6 +209,7 @@ def test_pcss_predict_partitions_a_las_and_labels_every_point(trained, tmp_path,
     out = capsys.readouterr()
     assert code == 0, out.err
     assert "superpoints" in out.out and "6000 points" in out.out
+    assert "partitioning 6000 points" in out.err and "cut pursuit iteration 1:" in out.err
     predicted = np.asarray(laspy.read(tmp_path / "out.las").classification)
     assert predicted.max() < len(CLASSES)
     # the street's evaluation above: 0.961-0.969 over 8 trainings; every point ground would score 0.55

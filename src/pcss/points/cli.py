@@ -122,7 +122,9 @@ def run_predict_points(args: argparse.Namespace) -> None:
         print(f"pcss predict: note: {note}", file=sys.stderr)
     start = time.perf_counter()
     if spg:
-        labels, info = label_cloud(model, sidecar, cloud, threads=args.threads or 1, device=device)
+        print(f"pcss predict: partitioning {len(cloud)} points into superpoints ...", file=sys.stderr, flush=True)
+        labels, info = label_cloud(model, sidecar, cloud, threads=args.threads or 1, device=device,
+                                   progress=_partition_progress)
         how = (f"{info['superpoints']} superpoints and {info['superedges']} superedges, "
                f"{info['draws']} draws")
     else:
@@ -145,6 +147,12 @@ def run_predict_points(args: argparse.Namespace) -> None:
     print(f"{args.output}: {info['points']} points labelled by {sidecar['architecture']['network']} "
           f"{sidecar.get('subset_label') or sidecar.get('subset') or ''} ({how}; {device}, {seconds:.1f} s); "
           f"{'classification' if las_out else column} = class index: {classes}")
+
+
+def _partition_progress(iteration: int, components: int, energy: float) -> None:
+    """One line per cut pursuit iteration (a large file's partition takes minutes)."""
+    print(f"pcss predict: cut pursuit iteration {iteration}: {components} superpoints, energy {energy:.6g}",
+          file=sys.stderr, flush=True)
 
 
 def _load(path, load_point_model):
