@@ -105,8 +105,8 @@ def test_save_model_checks_columns_and_load_rejects_other_files(blobs, tmp_path)
     fit_model(model, X, y)
     with pytest.raises(ValueError, match="fitted on 5 features, 2 column names"):
         save_model(tmp_path / "m.pcssmodel", model, ["a", "b"], ["x", "y", "z"])
-    path = save_model(tmp_path / "m.pcssmodel", model, list("abcde"), ["x", "y", "z"],
-                      neighbourhoods="k100-d0.5")
+    columns = [f"{name}_k100" for name in ("linearity", "planarity", "sphericity", "verticality", "omnivariance")]
+    path = save_model(tmp_path / "m.pcssmodel", model, columns, ["x", "y", "z"], neighbourhoods="k100-d0.5")
     assert load_model(path).neighbourhoods == ["k100-d0.5"]
     import joblib
     joblib.dump({"something": "else"}, tmp_path / "other.pcssmodel")

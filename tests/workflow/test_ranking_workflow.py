@@ -211,7 +211,7 @@ def _bad(config, change):
      r"score_on: split\(s\) \['training'\]"),
     (lambda c: c["ranking"]["datasets"]["oakland_sample"].update(materialise=["val"]), r"materialise: split\(s\) \['val'\]"),
     (lambda c: c.update(feature_names=["planarity", "linearity"]), "does not write for k100-d0.5"),
-    (lambda c: c["ranking"]["datasets"]["oakland_sample"].update(subsets="no_such_config"), "cannot read"),
+    (lambda c: c["ranking"]["datasets"]["oakland_sample"].update(subsets="no_such_config"), "does not exist"),
 ])
 def test_ranking_section_mistakes_stop_at_start_up_naming_the_key(demo_config, change, message):
     with pytest.raises(ConfigError, match=message):
