@@ -43,6 +43,7 @@ import torch
 from torch.utils.data import Dataset, default_collate
 
 from pcss.errors import CloudFormatError
+from pcss.io.atomic import atomic_path
 from pcss.io.canonical import metadata
 from pcss.points.sampling_config import NORMALIZE, SamplingConfig  # noqa: F401 (re-exported)
 from pcss.points.sampling import (GridSample, SpatiallyRegularSampler, VotingAccumulator, grid_subsample,
@@ -294,6 +295,13 @@ def render_sample(cloud: Cloud, predictions: np.ndarray, max_points: int = 200_0
     keep = np.sort(np.random.default_rng(seed).choice(n, max_points, replace=False)) if n > max_points else np.arange(n)
     return {"xyz": cloud.xyz[keep], "truth": cloud.labels[keep], "pred": predictions[keep].astype(np.int64),
             "class_names": np.asarray(cloud.class_names)}
+
+
+def write_render(path: str | Path, cloud: Cloud, predictions: np.ndarray) -> None:
+    """The figures' render sample of a scored cloud, written atomically (npz, no pickles)."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **render_sample(cloud, predictions))
 
 
 class PassProgress:

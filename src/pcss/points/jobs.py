@@ -33,9 +33,8 @@ import torch
 from torch.utils.data import ConcatDataset
 
 from pcss.errors import ConfigError
-from pcss.io.atomic import atomic_path
 from pcss.points.data import (Cloud, FeatureScaling, PassProgress, SamplingConfig, TrainingSamples, predict_split,
-                              read_split, render_sample, subsample)
+                              read_split, subsample, write_render)
 from pcss.points.randlanet import RandLANet
 from pcss.points.validation import ValidationSamples, validation_region
 from pcss.results.metrics import confusion_matrix, metrics_json
@@ -191,8 +190,6 @@ def evaluate_randlanet(model_path: str | Path, test_dir: str | Path, metrics_pat
                        config={"sidecar": {k: sidecar[k] for k in ("architecture", "sampling", "columns", "feature_scaling",
                                                                     "training", "class_weights", "validation")}},
                        extra={"test_pass": info})
-    with atomic_path(render_path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **render_sample(cloud, pred))
+    write_render(render_path, cloud, pred)
     return doc
 

@@ -26,7 +26,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from pcss.errors import CloudFormatError
-from pcss.features.sets import check_record, record_of, tile_fingerprint
+from pcss.features.sets import FINGERPRINT_COLUMNS, check_record, record_of, tile_fingerprint
 from pcss.io import canonical
 from pcss.io.tiles import core_mask
 from pcss.points.partition import RECORD_SPEC, SUPERPOINT, voxelise
@@ -40,7 +40,8 @@ ADJACENCIES = ("delaunay", "knn")
 def read_tile_superpoints(tile_file: str | Path, superpoint_file: str | Path, label: str = "class"):
     """(core xyz float64, core labels, local superpoint ids, class names) of one tile, its
     superpoint table checked against it."""
-    tile = pq.read_table(tile_file)
+    present = set(pq.read_schema(tile_file).names)
+    tile = pq.read_table(tile_file, columns=[c for c in (*FINGERPRINT_COLUMNS, "core", label) if c in present])
     table = pq.read_table(superpoint_file)
     check_record(superpoint_file, record_of(canonical.metadata(table)), tile_file, tile_rows=tile.num_rows,
                  table_rows=table.num_rows, fingerprint=tile_fingerprint(tile), spec=RECORD_SPEC,

@@ -36,18 +36,19 @@ from torch.utils.data import ConcatDataset
 
 from pcss.datasets.regions import far_end_block
 from pcss.errors import CloudFormatError, ConfigError
-from pcss.io.atomic import atomic_path
 from pcss.io.tiles import tile_paths
-from pcss.points.data import Cloud, FeatureScaling, read_split, render_sample, split_tiles
+from pcss.points.data import Cloud, FeatureScaling, read_split, split_tiles, write_render
 from pcss.points.jobs import items_per_cloud
-from pcss.points.partition import PartitionConfig
+from pcss.points.partition import PartitionConfig, partition_cloud
 from pcss.points.spg import SpgConfig, SuperpointGraphNet
 from pcss.points.spg_data import edge_statistics, read_graph, standardise, write_graph
+from pcss.points.spg_graph import cloud_graph, split_graph
 from pcss.points.spg_samples import (GraphSamples, SpgSampling, SuperpointCloud, WholeGraph, collate_graphs,
                                      superpoint_logits)
 from pcss.results.metrics import confusion_matrix, metrics_json
 from pcss.results.run import run_keys
-from pcss.train import WeightedCrossEntropy, class_weights, derive_seed
+from pcss.train import WeightedCrossEntropy, class_weights, derive_seed, pick_device
+from pcss.train.device import Placement
 from pcss.train.publish import load_model, train_model, training_config
 from pcss.train.sidecars import agree, check_neighbourhood
 
@@ -78,8 +79,6 @@ def build_spg(architecture: Mapping[str, Any]) -> SuperpointGraphNet:
 def build_graph(tiles_dir: str | Path, superpoint_dirs: Sequence[str | Path], out: str | Path, *,
                 adjacency: str, voxel: float, k: int = 10) -> dict[str, Any]:
     """A split's graph file from its tiles (manifest order) and the partition's part folders."""
-    from pcss.points.spg_graph import split_graph
-
     tiles = tile_paths(tiles_dir)
     tables = {p.stem: p for d in superpoint_dirs for p in Path(d).glob("*.parquet")}
     missing = [t.name for t in tiles if t.stem not in tables]
@@ -232,9 +231,6 @@ def label_cloud(model, sidecar: Mapping[str, Any], cloud: Cloud, *, threads: int
                 progress=None) -> tuple[np.ndarray, dict[str, Any]]:
     """Each point of a user's cloud (channels scaled, ``pcss.points.apply.model_cloud``)
     labelled: partitioned with the model's settings, its graph built, the superpoints classified."""
-    from pcss.points.partition import PartitionConfig, partition_cloud
-    from pcss.points.spg_graph import cloud_graph
-
     partition = partition_cloud(cloud.xyz, PartitionConfig.from_dict(sidecar["partition"]), threads=threads,
                                 progress=progress)
     graph = cloud_graph(cloud.xyz, cloud.labels, partition.superpoint, sidecar["class_names"],
@@ -249,9 +245,6 @@ def label_cloud(model, sidecar: Mapping[str, Any], cloud: Cloud, *, threads: int
 def predict_points(model, sidecar: Mapping[str, Any], sp_cloud: SuperpointCloud, *, seed: int = 0,
                    device: str = "cpu") -> np.ndarray:
     """Each point's class: its superpoint's argmax of the logits averaged over the test draws."""
-    from pcss.train import pick_device
-    from pcss.train.device import Placement
-
     place = Placement.for_device(pick_device(device), True)
     place.model(model)
     logits = superpoint_logits(model, sp_cloud, SpgSampling.from_dict(sidecar["sampling"]), seed=seed,
@@ -287,7 +280,5 @@ def evaluate_spg(model_path: str | Path, graph_path: str | Path, test_dir: str |
                                                                     "columns", "training", "class_weights",
                                                                     "validation")}},
                        extra={"test_pass": test_pass})
-    with atomic_path(render_path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **render_sample(cloud, pred))
+    write_render(render_path, cloud, pred)
     return doc
