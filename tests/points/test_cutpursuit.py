@@ -56,7 +56,10 @@ def test_the_minimum_cut_equals_scipys_max_flow(seed):
     assert _cut_cost(side, u, v, cap, source_cap, sink_cap) == pytest.approx(expected, abs=1e-9)
 
 
-def test_independent_groups_are_cut_as_if_alone():
+@pytest.mark.parametrize("linked", [False, True])
+def test_independent_groups_are_cut_as_if_alone(linked):
+    """Five sub-graphs solved at once; ``linked``: edges join them too, left out by their
+    labels (as a partition's components are cut)."""
     rng = np.random.default_rng(7)
     parts = []
     for k in range(5):
@@ -64,7 +67,13 @@ def test_independent_groups_are_cut_as_if_alone():
         u, v, _ = _random_graph(rng, n, 200)
         parts.append((u + 60 * k, v + 60 * k, rng.random(u.size), rng.normal(size=n)))
     u, v, cap, tr = (np.concatenate(x) for x in zip(*parts))
-    first, head, sister, arc_cap = _csr(300, u, v, cap)
+    if linked:
+        cross_u, cross_v = rng.integers(0, 300, 400), rng.integers(0, 300, 400)
+        keep = cross_u // 60 != cross_v // 60
+        u, v = np.concatenate([u, cross_u[keep]]), np.concatenate([v, cross_v[keep]])
+        cap = np.concatenate([cap, np.full(keep.sum(), 5.0)])
+    first, head, sister, arc_cap = maxflow.csr_within(300, u, v, cap, np.arange(300) // 60, np.ones(5, np.bool_),
+                                                      1.0)
     side = np.zeros(300, np.int8)
     total = maxflow.solve_groups(np.arange(300), np.arange(0, 301, 60), first, head, sister,
                                  arc_cap, tr.copy(), side)
@@ -153,3 +162,60 @@ def test_no_edges_or_a_huge_strength_give_the_trivial_partitions():
     assert one.n_components == 1 and one.contour == 0
     none = cut_pursuit(y, u[:0], v[:0], w[:0], CutPursuitConfig(reg_strength=1.0))
     assert none.n_components == len(y) and none.fidelity == 0
+
+
+def _grid(side):
+    idx = np.arange(side * side).reshape(side, side)
+    u = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+    v = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    return u, v, np.ones(u.size)
+
+
+def test_pieces_are_connected_bounded_and_stay_in_their_component():
+    from pcss.points.cutpursuit import _units, _union_find
+    u, v, _ = _grid(60)
+    comp = np.where(np.arange(3600) % 60 < 40, 0, 1)              # a 40-wide and a 20-wide band
+    size = np.array([500, 500])
+    first, head, _, _ = _csr(3600, u, v, np.ones(u.size))
+    unit, owner = _units(first, head, comp, size, np.array([True, False]))
+    assert (owner[unit] == comp).all()
+    assert (unit[comp == 1] == unit[comp == 1][0]).all()           # a closed component stays whole
+    pieces = unit[comp == 0]
+    counts = np.bincount(pieces)[np.unique(pieces)]
+    assert counts.max() <= 500 and len(counts) == -(-2400 // 500)   # balanced: ceil(m / size) pieces
+    # each piece is one connected piece of the grid
+    assert _union_find(3600, u, v, unit, unit).max() + 1 == owner.size
+    again, _ = _units(first, head, comp, size, np.array([True, False]))
+    assert (again == unit).all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_patch_that_a_whole_split_misses_is_cut_off_in_pieces(seed):
+    """A 20 x 20 patch, different in one feature, on a 120 x 120 grid whose other feature is
+    noise: the component's 2-means splits the noise (the larger spread over 14,400 nodes), and
+    the cut leaves it whole; in four pieces, the patch holds more of its piece's spread than
+    the noise does, and is cut off. (Measured: 543 -> 488 after the merge, seeds 0-4.)"""
+    from pcss.points.cutpursuit import _merge, _split
+    u, v, w = _grid(120)
+    rng = np.random.default_rng(seed)
+    y = np.zeros((14400, 2))
+    y[:, 0] = rng.normal(0.0, 0.25, 14400)
+    patch = np.zeros((120, 120), bool)
+    patch[65:85, 50:70] = True
+    patch = patch.ravel()
+    y[patch, 1] = 0.7
+    comp = np.zeros(14400, np.int64)
+    config = CutPursuitConfig(reg_strength=1.0, min_piece=2000)
+    whole, _, _ = _split(y, u, v, w, comp, 1.0, config, 1, np.array([0]))
+    assert whole.max() == 0
+    pieces, _, _ = _split(y, u, v, w, comp, 1.0, config, 1, np.array([2]))
+    merged = _merge(y, u, v, w, pieces, 1.0)
+    assert merged.max() == 1 and (merged[patch] != merged[~patch][0]).mean() > 0.95
+    assert energy(y, u, v, w, merged, 1.0)[0] < 0.95 * energy(y, u, v, w, whole, 1.0)[0]
+
+
+def test_swap_rounds_never_raise_the_energy():
+    y, u, v, w, _ = _blocks(3)
+    base = cut_pursuit(y, u, v, w, CutPursuitConfig(reg_strength=0.5, swap_rounds=0))
+    swapped = cut_pursuit(y, u, v, w, CutPursuitConfig(reg_strength=0.5, swap_rounds=3))
+    assert swapped.energy <= base.energy + 1e-9

@@ -10,20 +10,24 @@ mean, the optimal value once the partition is fixed):
 Written for pcss (no package on the registry is both usable with numpy 2 and cleanly licensed).
 Each iteration:
 
-1. **Split.** Every component proposes two values by 2-means (k-means++ seeding, a few
+1. **Split.** Every open component proposes two values by 2-means (k-means++ seeding, a few
    restarts, seeded per component); then, ``flow_steps`` times, each of its nodes takes the
    nearer value under the penalty of the cut, by a minimum s-t cut (``pcss.points.maxflow``,
    all components at once, in parallel groups), and the two values move to their sides' means.
-   The new components are the connected pieces of each side. A component whose cut left it
-   whole is saturated (not cut again until it changes), and so is one that is, to within
-   ``settle`` of its nodes, a component whose split was tried (what was cut off came back).
+   The new components are the connected pieces of each side. A component that no cut changed
+   (its cut left it whole, or, to within ``settle`` of its nodes, what was cut off came back
+   in the merge) is tried again in 2, 4, 8, ... breadth-first pieces, each with values of its
+   own, while the pieces hold ``min_piece`` nodes; then it is saturated (not cut again until
+   it changes), as the reference saturates a component whose cut left it whole.
 2. **Isolate.** Nodes that pay more for their fidelity than for all their edges (outliers,
    near neither of two values) become components of their own.
 3. **Merge.** Adjacent components whose merge lowers the energy, ½ λ w_AB > ½ n_A n_B /
    (n_A + n_B) ‖c_A − c_B‖², are merged, the largest gain first (rounds of disjoint pairs
    until none gains).
 4. Stop when the energy falls by less than ``tolerance`` (relative) or after ``max_iterations``;
-   then ``swap_rounds`` rounds of swap moves place the boundaries between adjacent components.
+   then ``swap_rounds`` rounds of swap moves may place the boundaries between adjacent
+   components (off by default: on the partition benchmark two rounds lowered the energy by
+   0.3-0.8 % for 15-30 % more time, and the energy is within 0.2 % of the reference's without).
 
 Deterministic: the same graph, features and seed give the same partition on any thread count.
 """
@@ -42,16 +46,19 @@ _JIT = dict(cache=True, nogil=True)
 
 @dataclass(frozen=True)
 class CutPursuitConfig:
-    """``reg_strength``: λ; the rest tune the search (defaults as Superpoint Graph's preset)."""
+    """``reg_strength``: λ; the rest tune the search (defaults as Superpoint Graph's preset).
+    ``min_piece``: a component that a split left whole is tried again in halves, quarters, ...
+    (each piece with values of its own, see ``_units``) while the pieces hold this many nodes."""
     reg_strength: float = 0.1
-    flow_steps: int = 2
+    flow_steps: int = 1
     kmeans_iterations: int = 5
     kmeans_restarts: int = 3
     max_iterations: int = 15
     tolerance: float = 1e-3
-    swap_rounds: int = 2
+    swap_rounds: int = 0
     settle: float = 0.02
     seed: int = 0
+    min_piece: int = 5_000
 
 
 @dataclass
@@ -121,13 +128,17 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
     comp = _union_find(n, u, v, np.zeros(n, np.int64), np.zeros(n, np.int64))
     best = energy(y, u, v, w, comp, lam)
     iterations = 0
-    record = (comp, np.zeros(int(comp.max()) + 1, bool))     # (labelling, saturated per component)
+    record = (comp, np.zeros(int(comp.max()) + 1, np.int64))     # (labelling, tries per component)
     for iterations in range(1, config.max_iterations + 1):
-        split, record, attempted = _split(y, u, v, w, comp, lam, config, iterations,
-                                          _saturated(comp, *record))
-        merged = _merge(y, u, v, w, _isolate(y, u, v, w, split, lam), lam)
-        merged = _union_find(n, u, v, merged, merged)
-        record = (merged, _saturated(merged, *record) | _settled(comp, merged, attempted, config.settle))
+        tried = _tries(comp, *record)
+        split, record, attempted = _split(y, u, v, w, comp, lam, config, iterations, tried)
+        isolated = _isolate(y, u, v, w, split, lam)
+        merged = _merge(y, u, v, w, isolated, lam)
+        if isolated is not split:   # what an isolated node leaves may fall apart; merges join neighbours
+            merged = _union_find(n, u, v, merged, merged)
+        settled = _settled(comp, merged, attempted, config.settle)
+        tries = np.where(settled >= 0, tried[settled] + 1, _tries(merged, *record))
+        record = (merged, tries)
         current = energy(y, u, v, w, merged, lam)
         if progress is not None:
             progress(iterations, int(merged.max()) + 1, current[0])
@@ -143,36 +154,121 @@ def cut_pursuit(y: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray,
     return Partition(comp, values, best[0], best[1], best[2], iterations)
 
 
+def compile_split() -> None:
+    """Compile the split's kernels, its retry in pieces included, on a chain of eight nodes
+    (``pcss.points.partition.compile_kernels``: a partition may not reach the retry)."""
+    u = np.arange(7, dtype=np.int64)
+    y = np.repeat([[0.0], [1.0]], 4, axis=0)
+    _split(y, u, u + 1, np.ones(7), np.zeros(8, np.int64), 1.0, CutPursuitConfig(min_piece=2), 1,
+           np.ones(1, np.int64))
+
+
 # --- split -----------------------------------------------------------------------------------
 
-def _split(y, u, v, w, comp, lam, config, iteration, saturated):
-    """Each component not ``saturated`` cut in two by ``flow_steps`` rounds of (values, minimum
-    cut); the connected pieces of each side are the new components. Returns them and the
-    saturation record: the pieces, and per piece whether its component's cut left it whole
-    (then it is not cut again until it changes, as in the reference's cut pursuit)."""
+def _split(y, u, v, w, comp, lam, config, iteration, tries):
+    """Each open component (``_open``) cut in two by ``flow_steps`` rounds of (values, minimum
+    cut): whole at its first try, in 2^t pieces at try t (``_units``); the connected pieces of
+    each side are the new components. Returns them, the record (a labelling and the tries per
+    label: a component that no cut changed keeps its id with one more try; it is saturated,
+    not cut again until it changes, once its pieces would fall below ``min_piece``, as the
+    reference saturates a component whose cut left it whole) and which components were tried."""
     n, n_comp = len(y), int(comp.max()) + 1
-    order, starts = _members(comp, n_comp)
-    h0, h1, splittable = _two_means(y, order, starts, config.kmeans_iterations, config.kmeans_restarts,
-                                    np.uint64(config.seed), np.uint64(iteration))
-    active = splittable & ~saturated
-    attempted = active.copy()
+    sizes = np.bincount(comp, minlength=n_comp)
+    open_ = _open(tries, sizes, config.min_piece)
+    piece = -(-sizes // 2 ** np.minimum(tries, 62))
+    cut_up = open_ & (sizes > piece)
+    if cut_up.any():
+        first, head, _, _ = maxflow.csr_within(n, u, v, w, comp, cut_up, 1.0)
+        unit, unit_comp = _units(first, head, comp, piece, cut_up)
+    else:
+        unit, unit_comp = comp, np.arange(n_comp)
+    n_unit = unit_comp.size
+    order, starts = _members(unit, n_unit)
+    trying = open_[unit_comp]
+    h0, h1, active = _two_means(y, order, starts, trying, config.kmeans_iterations, config.kmeans_restarts,
+                                np.uint64(config.seed), np.uint64(iteration))
+    attempted = np.bincount(unit_comp, weights=active, minlength=n_comp) > 0
     side = np.zeros(n, np.int8)
     if active.any():
-        first, head, sister, capacity = maxflow.csr_within(n, u, v, w, comp, active, 0.5 * lam)
+        first, head, sister, capacity = maxflow.csr_within(n, u, v, w, unit, active, 0.5 * lam)
         for _ in range(config.flow_steps):
             groups_order, groups_start = _groups(order, starts, active, nb.get_num_threads())
-            tr = _terminal(y, comp, h0, h1)
+            tr = _terminal(y, unit, h0, h1)
             maxflow.solve_groups(groups_order, groups_start, first, head, sister, capacity.copy(), tr, side)
-            h0, h1 = _side_means(y, comp, side, h0, h1, n_comp)
-            # a component its cut left whole keeps its values: cutting it again changes nothing
-            active &= ~_whole(comp, side, starts)
+            h0, h1 = _side_means(y, unit, side, h0, h1, n_unit)
+            # a piece its cut left whole keeps its values: cutting it again changes nothing
+            active &= ~_whole(unit, side, starts)
             if not active.any():
                 break
-    whole = _whole(comp, side, starts)
-    pieces = _union_find(n, u, v, comp, side)
-    parent = np.zeros(int(pieces.max()) + 1, np.int64)
-    parent[pieces] = comp
-    return pieces, (pieces, whole[parent]), attempted
+    uncut = np.bincount(unit_comp, weights=~_whole(unit, side, starts), minlength=n_comp) == 0
+    pieces = _union_find(n, u, v, unit, side)
+    # the record: a component no cut changed under its own id, one try more; the others' pieces
+    record = np.where(uncut[comp], comp, n_comp + pieces)
+    carried = np.where(open_, tries + 1, tries)
+    tries_out = np.concatenate([np.where(uncut, carried, 0), np.zeros(int(pieces.max()) + 1, np.int64)])
+    return pieces, (record, tries_out), attempted
+
+
+def _open(tries, sizes, min_piece):
+    """Components to cut: at their first try, or while their 2^tries pieces hold ``min_piece``."""
+    return (tries == 0) | ((tries < 62) & (sizes >= min_piece * 2.0 ** np.minimum(tries, 62)))
+
+
+@nb.njit(**_JIT)
+def _units(first, head, comp, size, open_):
+    """(unit per node, component per unit): every component ``k`` of ``open_`` larger than
+    ``size[k]`` nodes cut into breadth-first pieces of at most about ``size[k]`` (balanced: m
+    nodes into ceil(m / size) pieces), every other component one unit. The pieces' own 2-means
+    values see a local contrast (a sloped patch of a large ground) that one pair of values for
+    the whole component misses, and their minimum cuts run in parallel. The reference cuts
+    components into pieces of (nodes / threads), which ties its result to the thread count;
+    halving on each try keeps pcss's partition the same on any thread count."""
+    n, n_comp = comp.size, comp.max() + 1
+    count = np.zeros(n_comp, np.int64)
+    for i in range(n):
+        count[comp[i]] += 1
+    big = np.zeros(n_comp, np.bool_)
+    for k in range(n_comp):
+        big[k] = open_[k] and count[k] > size[k]
+    unit = np.full(n, -1, np.int64)
+    unit_of_comp = np.full(n_comp, -1, np.int64)
+    residual = count.copy()
+    queue = np.empty(n, np.int64)
+    owner = np.empty(n, np.int64)
+    n_unit = 0
+    for i in range(n):
+        if unit[i] >= 0:
+            continue
+        k = comp[i]
+        if not big[k]:
+            if unit_of_comp[k] < 0:
+                unit_of_comp[k] = n_unit
+                owner[n_unit] = k
+                n_unit += 1
+            unit[i] = unit_of_comp[k]
+            continue
+        pieces = (residual[k] - 1) // size[k] + 1
+        limit = (residual[k] - 1) // pieces + 1
+        label = n_unit
+        owner[n_unit] = k
+        n_unit += 1
+        unit[i] = label
+        queue[0] = i
+        front, back, taken = 0, 1, 1
+        while front < back and taken < limit:
+            x = queue[front]
+            front += 1
+            for a in range(first[x], first[x + 1]):
+                z = head[a]
+                if unit[z] < 0 and comp[z] == k:
+                    unit[z] = label
+                    queue[back] = z
+                    back += 1
+                    taken += 1
+                    if taken == limit:
+                        break
+        residual[k] -= taken
+    return unit, owner[:n_unit].copy()
 
 
 def _whole(comp, side, starts):
@@ -183,11 +279,11 @@ def _whole(comp, side, starts):
 
 @nb.njit(**_JIT)
 def _settled(before, after, attempted, tolerance):
-    """Per component of ``after``: whether it is, to within ``tolerance`` of its nodes and of
-    theirs, a component of ``before`` whose split was attempted. Such a split came to nothing
-    (what it cut off was merged back, or a few nodes moved): cutting it again would repeat it,
-    so it counts as saturated (the dominant part is read from the component's first node;
-    where that node is in the minority, the component is simply not saturated)."""
+    """Per component of ``after``: the component of ``before`` whose split was attempted that it
+    is, to within ``tolerance`` of its nodes and of theirs, or -1. Such a split came to nothing
+    (what it cut off was merged back, or a few nodes moved): cutting it the same way again would
+    repeat it, so it counts as a component the split left whole (the dominant part is read
+    from the component's first node; where that node is in the minority, it is -1)."""
     n_after, n_before = after.max() + 1, before.max() + 1
     candidate = np.full(n_after, -1, np.int64)
     size_after = np.zeros(n_after, np.int64)
@@ -201,22 +297,23 @@ def _settled(before, after, attempted, tolerance):
         size_before[before[i]] += 1
         if before[i] == candidate[k]:
             overlap[k] += 1
-    out = np.zeros(n_after, np.bool_)
+    out = np.full(n_after, -1, np.int64)
     for k in range(n_after):
         j = candidate[k]
-        out[k] = (attempted[j] and overlap[k] >= (1.0 - tolerance) * size_after[k]
-                  and overlap[k] >= (1.0 - tolerance) * size_before[j])
+        if (attempted[j] and overlap[k] >= (1.0 - tolerance) * size_after[k]
+                and overlap[k] >= (1.0 - tolerance) * size_before[j]):
+            out[k] = j
     return out
 
 
 @nb.njit(**_JIT)
-def _saturated(comp, labelling, flag):
-    """Per component of ``comp``: whether it is, node for node, a component of ``labelling``
-    that ``flag`` marks saturated."""
+def _tries(comp, labelling, tries):
+    """Per component of ``comp``: the ``tries`` of the component of ``labelling`` that it is,
+    node for node; 0 for a component that is none of them."""
     n_comp = comp.max() + 1
     then = np.full(n_comp, -1, np.int64)
     size_now = np.zeros(n_comp, np.int64)
-    size_then = np.zeros(flag.size, np.int64)
+    size_then = np.zeros(tries.size, np.int64)
     same = np.ones(n_comp, np.bool_)
     for i in range(comp.size):
         k, j = comp[i], labelling[i]
@@ -226,9 +323,10 @@ def _saturated(comp, labelling, flag):
             then[k] = j
         elif then[k] != j:
             same[k] = False
-    out = np.zeros(n_comp, np.bool_)
+    out = np.zeros(n_comp, np.int64)
     for k in range(n_comp):
-        out[k] = same[k] and flag[then[k]] and size_then[then[k]] == size_now[k]
+        if same[k] and size_then[then[k]] == size_now[k]:
+            out[k] = tries[then[k]]
     return out
 
 
@@ -264,9 +362,9 @@ def _uniform(state):
 
 
 @nb.njit(parallel=True, **_JIT)
-def _two_means(y, order, starts, iterations, restarts, seed, salt):
-    """Per component: two values by 2-means (the best of ``restarts`` k-means++ seedings), and
-    whether the component can split at all (two distinct feature vectors)."""
+def _two_means(y, order, starts, trying, iterations, restarts, seed, salt):
+    """Per unit that is ``trying``: two values by 2-means (the best of ``restarts`` k-means++
+    seedings), and whether it can split at all (two distinct feature vectors)."""
     n_comp, d = starts.size - 1, y.shape[1]
     h0 = np.zeros((n_comp, d))
     h1 = np.zeros((n_comp, d))
@@ -274,7 +372,7 @@ def _two_means(y, order, starts, iterations, restarts, seed, salt):
     for k in nb.prange(n_comp):
         lo, hi = starts[k], starts[k + 1]
         size = hi - lo
-        if size < 2:
+        if size < 2 or not trying[k]:
             continue
         state = _splitmix(seed * np.uint64(0x100000001B3) ^ salt * np.uint64(0x9E3779B1) ^ np.uint64(k))
         dist = np.empty(size)

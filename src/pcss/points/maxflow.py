@@ -62,11 +62,37 @@ def csr_within(n, tail, head_in, weight, label, allowed, scale):
 
 
 @nb.njit(**_JIT)
+def _push_direct(nodes, first, head, sister, rcap, tr):
+    """The paths source -> u -> v -> sink saturated in one pass before the search: in a cut
+    problem most flow takes such a path (neighbours that prefer opposite values), and pushing
+    it here spares the trees most of their growth and adoptions. Returns the flow pushed."""
+    flow = 0.0
+    for k in range(nodes.size):
+        i = nodes[k]
+        if tr[i] <= 0.0:
+            continue
+        for a in range(first[i], first[i + 1]):
+            j = head[a]
+            if tr[j] < 0.0 and rcap[a] > 0.0:
+                b = min(tr[i], -tr[j], rcap[a])
+                rcap[a] -= b
+                rcap[sister[a]] += b
+                tr[i] -= b
+                tr[j] += b
+                flow += b
+                if tr[i] <= 0.0:
+                    tr[i] = 0.0
+                    break
+    return flow
+
+
+@nb.njit(**_JIT)
 def max_flow(nodes, first, head, sister, rcap, tr, tree, parent, ts, dist, queued):
     """Maximum flow over the sub-graph of ``nodes`` (no arc with capacity may leave it);
     ``rcap`` and ``tr`` are left residual. Afterwards ``tree[v] == SOURCE`` (with a parent)
     marks the source side of a minimum cut. Returns the flow."""
     n = nodes.size
+    flow = _push_direct(nodes, first, head, sister, rcap, tr)
     queue = np.empty(max(n, 1), np.int64)
     qhead, qsize = 0, 0
     orphans = np.empty(max(n, 1), np.int64)
@@ -82,7 +108,7 @@ def max_flow(nodes, first, head, sister, rcap, tr, tree, parent, ts, dist, queue
             queued[v] = True
         else:
             tree[v], parent[v] = FREE, NONE
-    flow, time, current = 0.0, 0, -1
+    time, current = 0, -1
     while True:
         # --- growth: from active nodes until a source-tree node meets a sink-tree node
         mid, s_node, t_node = -1, -1, -1

@@ -29,7 +29,7 @@ from pcss.features.sets import completeness_record, with_record
 from pcss.features.tiles import write_part
 from pcss.io import canonical
 from pcss.io.tiles import core_mask
-from pcss.points.cutpursuit import CutPursuitConfig, Partition, cut_pursuit, undirected_edges
+from pcss.points.cutpursuit import CutPursuitConfig, Partition, compile_split, cut_pursuit, undirected_edges
 
 SUPERPOINT = "superpoint"
 RECORD_SPEC = "partition"      # the completeness record's spec of a superpoint table
@@ -253,3 +253,4 @@ def compile_kernels() -> None:
     xyz = rng.uniform(0.0, 2.0, size=(2000, 3))
     xyz[:1000, 2] = 0.0
     partition_cloud(xyz, PartitionConfig(cut_pursuit=CutPursuitConfig(reg_strength=0.1)), core=xyz[:, 0] < 1.5)
+    compile_split()

@@ -60,6 +60,7 @@ properties:
           swap_rounds: {type: integer, minimum: 0, maximum: 100}
           settle: {type: number, minimum: 0, maximum: 1}
           seed: {type: integer, minimum: 0}
+          min_piece: {type: integer, minimum: 1, maximum: 1000000000}
   adjacency: {enum: [delaunay, knn]}
   sampling:
     description: pcss.points.spg_samples.SpgSampling.to_dict.
