@@ -25,7 +25,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from pcss.report.figures import IGNORED_COLOUR, _class_legend, _figure, class_colours, write_figure
+from pcss.report.clouds import (FONT, GAP, HEAD, IGNORED_COLOUR, PAGE_WIDTH, class_colours, class_legend,
+                                head_height, lettered, page_figure, suptitle)
+from pcss.report.figures import _figure, topdown_figure, write_figure
 from pcss.report.tables import REFERENCE_DIR, to_markdown, write_table
 from pcss.results.metrics import read_metrics
 from pcss.results.run import run_of
@@ -191,33 +193,37 @@ def _colour_image(ids: np.ndarray, colours: np.ndarray) -> np.ndarray:
 
 def strips_figure(truth: np.ndarray, predictions: Sequence[tuple[str, np.ndarray]], class_names: Sequence[str],
                   range_image: np.ndarray | None = None, title: str = ""):
-    """Range-image strips (Figures 3.6 / 3.8): range, ground truth, each network's prediction."""
+    """Range images (Figures 3.6 / 3.8), one per row at the image's own aspect (square pixels):
+    (a) ground truth, (b), (c)... each network's prediction, then the input's range, unlettered
+    (the thesis shows none). Drawn at the page's width, narrower where the rows would not fit
+    one page."""
     colours = np.array(class_colours(class_names) + [IGNORED_COLOUR])
-    panels = ([("range", None)] if range_image is not None else []) + [("ground truth", truth)] + list(predictions)
+    titles = lettered(["ground truth", *(name for name, _ in predictions)])
+    panels = [*zip(titles, [truth, *(ids for _, ids in predictions)])]
+    panels += [("range (input; dark near, bright far)", None)] if range_image is not None else []
     h, w = truth.shape
-    fig = _figure(min(16, max(6, w / 64)), 0.5 + len(panels) * max(0.9, 16 * h / max(w, 1)))
+    row = (PAGE_WIDTH - 0.1) * h / max(w, 1) + HEAD + GAP
+    fig = page_figure(len(panels) * row + head_height(title, class_names))
     axes = fig.subplots(len(panels), 1, squeeze=False)[:, 0]
     for ax, (name, ids) in zip(axes, panels):
         if ids is None:
-            ax.imshow(np.where(range_image > 0, range_image, np.nan), cmap="viridis", aspect="auto",
+            ax.imshow(np.where(range_image > 0, range_image, np.nan), cmap="viridis", aspect="equal",
                       interpolation="nearest")
         else:
-            ax.imshow(_colour_image(np.asarray(ids), colours), aspect="auto", interpolation="nearest")
-        ax.set_title(name, fontsize=9, loc="left")
+            ax.imshow(_colour_image(np.asarray(ids), colours), aspect="equal", interpolation="nearest")
+        ax.set_title(name, fontsize=FONT + 1, loc="left")
         ax.set_xticks([])
         ax.set_yticks([])
-    _class_legend(fig, axes, class_names, colours)
-    if title:
-        fig.suptitle(title)
+    class_legend(fig, class_names, colours)
+    suptitle(fig, title)
     return fig
 
 
 def points_figure(xyz: np.ndarray, truth: np.ndarray, predictions: Sequence[tuple[str, np.ndarray]],
                   class_names: Sequence[str], title: str = ""):
-    """Top view of one frame's points by class (Figures 3.7 / 3.9): ground truth and each network."""
-    from pcss.report.figures import topdown_figure
-
-    return topdown_figure(xyz, truth, predictions, class_names, max_points=200_000, title=title)
+    """Top view of one frame's points by class (Figures 3.7 / 3.9): (a) ground truth, then
+    each network, in a grid of at most four per row."""
+    return topdown_figure(xyz, truth, predictions, class_names, max_points=200_000, title=title, area="frame")
 
 
 # --------------------------------------------------------------------------- the whole report

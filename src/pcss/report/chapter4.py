@@ -23,14 +23,14 @@ Documents of a method outside the layout get an unnumbered table and figure of t
 from __future__ import annotations
 
 import re
-import string
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from pcss.report.figures import IGNORED_COLOUR, _class_legend, _figure, _thin, class_colours, write_figure
+from pcss.report.clouds import cloud_figure, letter
+from pcss.report.figures import write_figure
 from pcss.report.tables import REFERENCE_DIR, to_markdown, write_table
 from pcss.results.metrics import read_metrics
 from pcss.results.run import run_of
@@ -190,47 +190,12 @@ def _remap(ids: np.ndarray, names: Sequence[str], into: Sequence[str]) -> np.nda
 def qualitative_figure(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], class_names: Sequence[str],
                        *, max_points: int | None = MAX_PANEL_POINTS, ncols: int = 4, seed: int = 0,
                        title: str = ""):
-    """Top views by class in a grid (Figures 4.5-4.10): each panel ``(title, xyz, ids)`` with its
-    own points (renders of different subsets may hold different subsamples); ids outside
-    0..C-1 (-1: unlabelled) drawn light grey. Panels share the frame of the first panel's
-    points, coordinates relative to its corner."""
-    if not panels:
-        raise ValueError("no panels to draw")
-    colours = np.array(class_colours(class_names) + [IGNORED_COLOUR])
-    origin = np.asarray(panels[0][1], np.float64)[:, :2].min(axis=0) if len(panels[0][1]) else np.zeros(2)
-    allxy = np.concatenate([np.asarray(p[1], np.float64)[:, :2] for p in panels]) - origin
-    extent = np.ptp(allxy, axis=0) if len(allxy) else np.ones(2)
-    aspect = float(extent[1] / extent[0]) if extent[0] > 0 else 1.0
-    ncols = max(1, min(ncols, len(panels)))
-    nrows = -(-len(panels) // ncols)
-    width = 3.6
-    height = min(max(width * aspect, 0.9), 8.0)
-    fig = _figure(width * ncols, height * nrows + 0.9)
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True).ravel()
-    for k, (ax, (name, xyz, ids)) in enumerate(zip(axes, panels)):
-        xy = np.asarray(xyz, np.float64)[:, :2] - origin
-        ids = np.asarray(ids)
-        if ids.shape != (len(xy),):
-            raise ValueError(f"panel {name!r}: {ids.shape} labels for {len(xy)} points")
-        idx = _thin(len(xy), max_points, seed)
-        idx = idx[np.random.default_rng(seed + k).permutation(len(idx))]
-        cid = np.where((ids < 0) | (ids >= len(class_names)), len(class_names), ids)
-        size = float(np.clip(3e4 / max(len(idx), 1), 0.2, 6.0))
-        ax.scatter(xy[idx, 0], xy[idx, 1], c=colours[cid[idx]], s=size, marker=".", linewidths=0,
-                   rasterized=True)
-        ax.set_title(name, fontsize=9)
-        ax.set_aspect("equal")
-        ax.tick_params(labelsize=6)
-    for ax in axes[len(panels):]:
-        ax.set_axis_off()
-    _class_legend(fig, axes[:len(panels)], class_names, colours)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return fig
-
-
-def _letter(i: int) -> str:
-    return string.ascii_lowercase[i] if i < 26 else str(i + 1)
+    """Top views by class in a grid of at most ``ncols`` columns (Figures 4.5-4.10): each panel
+    ``(title, xyz, ids)`` with its own points (renders of different subsets may hold different
+    subsamples); ids outside 0..C-1 (-1: unlabelled) drawn light grey. The first panel's points
+    (the ground truth) set the window every panel shows (``clouds.cloud_figure``)."""
+    return cloud_figure(panels, class_names, max_points=max_points, seed=seed, title=title,
+                        max_columns=ncols)
 
 
 def subset_panels(renders: Sequence[tuple[str, Mapping[str, Any]]]) -> tuple[list, list[str]]:
@@ -240,7 +205,7 @@ def subset_panels(renders: Sequence[tuple[str, Mapping[str, Any]]]) -> tuple[lis
     first = renders[0][1]
     panels = [("(a) ground truth", first["xyz"], _remap(first["truth"], first["class_names"], names))]
     for i, (subset, r) in enumerate(renders, start=1):
-        panels.append((f"({_letter(i)}) {subset}", r["xyz"], _remap(r["pred"], r["class_names"], names)))
+        panels.append((f"({letter(i)}) {subset}", r["xyz"], _remap(r["pred"], r["class_names"], names)))
     return panels, names
 
 

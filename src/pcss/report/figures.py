@@ -3,12 +3,13 @@
 - ``prf_figure``: precision, recall and F1 per class, per classifier and support (Figures
   2.12-2.15): one panel per (class, score), classifiers along x, one bar per support;
 - ``importance_figure``: RF feature importance ranked, one panel per support (Figure 2.16);
-- ``topdown_figure``: ground truth beside the best and the worst prediction, seen from above,
-  coloured by class with a legend (Figures 2.6-2.11).
+- ``topdown_figure``: (a) ground truth beside the best and the worst prediction, seen from
+  above, coloured by class with one legend (Figures 2.6-2.11), at page width as every
+  point-cloud figure of the report (``clouds``).
 
 Drawn with matplotlib's Agg canvas (no pyplot, no global backend), written atomically as PNG
-and SVG (``save_figure`` from ``ranking_figures``). Point renderings are rasterised inside the
-SVG, so an SVG of a million points stays small.
+and SVG (``save_figure`` from ``ranking_figures``), the PNG at the figure's own resolution.
+Point renderings are rasterised inside the SVG, so an SVG of a million points stays small.
 """
 
 from __future__ import annotations
@@ -18,38 +19,19 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from pcss.report.clouds import class_colours  # noqa: F401  (the report's one palette, by class name)
+from pcss.report.clouds import canvas_figure, cloud_figure, lettered
 from pcss.report.ranking_figures import save_figure
 from pcss.report.tables import method_key, support_key
 from pcss.results.run import run_of
 
 SCORES = ("precision", "recall", "f1")
 SCORE_TITLES = {"precision": "Precision", "recall": "Recall", "f1": "F1 score"}
-# Colours by class name where the name is known (thesis figures: red buildings, green
-# vegetation, grey/brown ground); other classes take tab10 colours in order.
-CLASS_COLOURS = {"building": "#d62728", "vegetation": "#2ca02c", "high_vegetation": "#2ca02c",
-                 "ground": "#8c6d31", "low_vegetation": "#98df8a", "water": "#1f77b4",
-                 "unclassified": "#7f7f7f"}
-TAB10 = ("#1f77b4", "#ff7f0e", "#9467bd", "#17becf", "#bcbd22", "#e377c2", "#7f7f7f",
-         "#8c564b", "#aec7e8", "#ffbb78")
-IGNORED_COLOUR = "#d9d9d9"
+CHART_DPI = 150     # the bar charts' resolution (the point-cloud figures': clouds.DPI)
 
 
-def _figure(width: float, height: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def class_colours(class_names: Sequence[str]) -> list[str]:
-    """One colour per class: by name where known, otherwise tab10 in order (no repeats)."""
-    out, spare = [], iter(c for c in TAB10 if c not in CLASS_COLOURS.values())
-    for name in class_names:
-        colour = CLASS_COLOURS.get(str(name).lower())
-        out.append(colour if colour and colour not in out else next(spare, "#000000"))
-    return out
+def _figure(width: float, height: float, dpi: float = CHART_DPI):
+    return canvas_figure(width, height, dpi)
 
 
 # --------------------------------------------------------------------------- Figures 2.12-2.15
@@ -150,62 +132,25 @@ def _support_title(imp: Mapping[str, Any]) -> str:
 
 # --------------------------------------------------------------------------- Figures 2.6-2.11
 
-def _thin(n: int, max_points: int | None, seed: int) -> np.ndarray:
-    if max_points is None or n <= max_points:
-        return np.arange(n)
-    return np.sort(np.random.default_rng(seed).choice(n, size=max_points, replace=False))
-
-
 def topdown_figure(xy, truth, predictions: Sequence[tuple[str, Any]], class_names: Sequence[str],
                    *, ignore: int = -1, max_points: int | None = 400_000, seed: int = 0,
-                   point_size: float | None = None, title: str = ""):
-    """Top-down view: ground truth, then each (title, predicted ids) panel, same points.
+                   title: str = "", area: str = "test area"):
+    """Top-down view: (a) ground truth, then (b), (c)... each (title, predicted ids) panel, the
+    same points (``clouds.cloud_figure``: the window, the grid, the markers).
 
     ``xy`` (n, 2+) in metres; ``truth`` and predictions (n,) class ids, ``ignore`` drawn light
     grey: a run that left points out (their features undefined at its support) passes the
-    ignore id there, so that every panel shows the same points. Points are drawn in random order (no class systematically on top) and thinned to
-    ``max_points`` (seeded) so that large test areas render in seconds.
+    ignore id there, so that every panel shows the same points. Thinned to ``max_points``
+    (seeded) so that large test areas render in seconds.
     """
-    xy = np.asarray(xy, np.float64)[:, :2]
-    origin = xy.min(axis=0) if len(xy) else np.zeros(2)
-    xy = xy - origin   # UTM-sized tick labels would crowd the axes: show metres from the corner
-    truth = np.asarray(truth)
+    xy, truth = np.asarray(xy, np.float64)[:, :2], np.asarray(truth)
     panels = [("ground truth", truth)] + [(t, np.asarray(p)) for t, p in predictions]
     for name, ids in panels:
         if ids.shape != truth.shape or len(truth) != len(xy):
             raise ValueError(f"panel {name!r}: {len(ids)} labels for {len(xy)} points")
-    rng = np.random.default_rng(seed)
-    idx = _thin(len(xy), max_points, seed)
-    idx = idx[rng.permutation(len(idx))]
-    colours = np.array(class_colours(class_names) + [IGNORED_COLOUR])
-    extent = np.ptp(xy[idx], axis=0) if len(idx) else np.ones(2)
-    aspect = float(extent[1] / extent[0]) if extent[0] > 0 else 1.0
-    width = 4.2
-    fig = _figure(width * len(panels), min(max(width * aspect, 2.0), 12.0) + 0.9)
-    axes = fig.subplots(1, len(panels), squeeze=False, sharex=True, sharey=True)[0]
-    size = point_size if point_size is not None else float(np.clip(6e4 / max(len(idx), 1), 0.3, 6.0))
-    for ax, (name, ids) in zip(axes, panels):
-        cid = np.where((ids == ignore) | (ids < 0) | (ids >= len(class_names)), len(class_names), ids)
-        ax.scatter(xy[idx, 0], xy[idx, 1], c=colours[cid[idx]], s=size, marker=".",
-                   linewidths=0, rasterized=True)
-        ax.set_title(name, fontsize=10)
-        ax.set_xlabel(f"x - {origin[0]:.0f}", fontsize=8)
-        ax.set_aspect("equal")
-        ax.tick_params(labelsize=7)
-    axes[0].set_ylabel(f"y - {origin[1]:.0f}", fontsize=8)
-    _class_legend(fig, axes, class_names, colours)
-    if title:
-        fig.suptitle(title)
-    return fig
-
-
-def _class_legend(fig, axes, class_names, colours) -> None:
-    from matplotlib.patches import Patch
-
-    handles = [Patch(color=colours[i], label=str(n).replace("_", " ")) for i, n in enumerate(class_names)]
-    handles.append(Patch(color=IGNORED_COLOUR, label="ignored / not predicted"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8,
-               frameon=False)
+    titles = lettered([name for name, _ in panels])
+    return cloud_figure([(t, xy, np.where(ids == ignore, -1, ids)) for t, (_, ids) in zip(titles, panels)],
+                        class_names, max_points=max_points, seed=seed, title=title, area=area)
 
 
 def best_and_worst(metrics: Iterable[Mapping[str, Any]]) -> tuple[Mapping, Mapping]:
@@ -223,6 +168,8 @@ def run_title(m: Mapping[str, Any]) -> str:
     return f"{run['method_label']}, {run['variant_label']} (OA {100 * m['overall_accuracy']:.2f}%)"
 
 
-def write_figure(fig, path: str | Path, formats: Sequence[str] = ("png", "svg"), dpi: int = 150) -> list[Path]:
-    """Write ``fig`` as path.<format> for each format, atomically."""
-    return save_figure(fig, path, formats, dpi)
+def write_figure(fig, path: str | Path, formats: Sequence[str] = ("png", "svg"),
+                 dpi: float | None = None) -> list[Path]:
+    """Write ``fig`` as path.<format> for each format, atomically, at its own resolution (a
+    point-cloud figure's 300 dpi, a chart's 150) unless ``dpi`` says otherwise."""
+    return save_figure(fig, path, formats, dpi or fig.dpi)
