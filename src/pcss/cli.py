@@ -161,7 +161,8 @@ _PREDICT = """Label a cloud with a trained model. MODEL is either kind:
 
 - a classic model (Chapter 2): a .pcssmodel written by the workflow's train rule;
 - a RandLA-Net model (Chapter 4): a .safetensors whose JSON sidecar beside it (the same name
-  with .json) says "kind": "point network".
+  with .json) says "kind": "point network" (pcss trained it, or `pcss import-model` wrote it
+  from a published Open3D-ML checkpoint).
 
 The options marked "(classic models only)" or "(point-network models only)" apply to one kind;
 given with a model of the other kind they are an error (exit 2), not silently ignored.
@@ -239,6 +240,8 @@ COMMANDS: dict[str, tuple[str, Callable]] = {
                 _add_predict),
     "label-frames": ("label LiDAR frames (.bin) with a trained range-image model (Chapter 3)",
                      _from("pcss.range.cli", "add_label_frames_parser")),
+    "import-model": ("a published Open3D-ML RandLA-Net checkpoint as a pcss model (for pcss predict)",
+                     _from("pcss.points.import_cli", "add_import_model_parser")),
 }
 
 

@@ -27,6 +27,10 @@ box, as in training, so the network sees shapes, never where they lie. Where tha
 file far from the training area), x and y are taken relative to the cloud's own minimum (whole
 metres) instead, to keep float32 precision (the network sees x, y only relative to its patch).
 
+A model ``pcss import-model open3d-ml`` wrote from an Open3D-ML checkpoint is labelled the same
+way: its offset is the frame its dataset class put points in (Toronto-3D's UTM offset), its
+columns and their scaling what that class fed (RGB 0-255, or none), its classes that dataset's.
+
 A Superpoint Graph model (``"kind": "superpoint graph"``, ``pcss.points.spg_jobs``) partitions
 IN whole with the partition settings of its training (its sidecar's ``partition``), links the
 superpoints as its training graphs were (``adjacency``), and gives each point its superpoint's
@@ -102,6 +106,10 @@ def run_predict_points(args: argparse.Namespace) -> None:
     except ModelFileError as exc:
         raise ConfigError(str(exc)) from None
     model, sidecar = _load(args.model, load_spg_model if spg else load_point_model)
+    if "imported" in sidecar:   # pcss import-model: what the labels and coordinates mean
+        imported = sidecar["imported"]
+        print(f"pcss predict: note: {args.model} is {imported['source']}'s {imported['config']}: classes of "
+              f"{imported['dataset_class']}, coordinates taken as {imported['frame']}", file=sys.stderr)
     if args.threads:
         torch.set_num_threads(args.threads)
     table = io.read(args.input, args.format)

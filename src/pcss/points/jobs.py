@@ -149,6 +149,9 @@ def check_point_sidecar(sidecar: Mapping[str, Any]) -> None:
               "the number of columns", len(sidecar["columns"]))
     agree("sampling/ratios (one per layer)", len(sampling["ratios"]), "architecture/dims (the layers)",
           len(arch["dims"]))
+    if "imported" in sidecar:
+        agree("imported/label_ids (one per class)", len(sidecar["imported"]["label_ids"]),
+              "the number of class_names", len(sidecar["class_names"]))
     cfg = SamplingConfig.from_dict(sampling)
     if cfg.min_points() > cfg.num_points:
         raise ValueError(f"sampling/num_points {cfg.num_points}: a patch's last layer would hold fewer than "

@@ -219,6 +219,8 @@ def from_open3d_ml(state: dict[str, torch.Tensor], model: RandLANet) -> dict[str
     out = {}
     for (their_key, value), (key, mine) in zip(state.items(), ours.items()):
         if value.dim() == 4:
+            if tuple(value.shape[2:]) != (1, 1):
+                raise ValueError(f"Open3D-ML's {their_key} {tuple(value.shape)} is not a 1 x 1 convolution's")
             value = value[:, :, 0, 0]
             if their_key.startswith("decoder."):
                 value = value.T

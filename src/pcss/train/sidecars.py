@@ -41,10 +41,13 @@ _LISTED = 3             # tensors named per kind of misfit
 
 @functools.cache
 def sidecar_schema(name: str) -> dict:
-    """The built-in schema ``name`` (a kind's sidecar keys) with ``torch_model``'s (every kind's)."""
+    """The built-in schema ``name`` (a kind's sidecar keys) with ``torch_model``'s (every kind's):
+    properties, required keys, conditions (``allOf``: the training record a trained model has,
+    an imported one lacks) and ``$defs`` of both."""
     base, own = load_schema("torch_model"), load_schema(name)
     return {**base, **own, "properties": {**base["properties"], **own.get("properties", {})},
             "required": [*base["required"], *own.get("required", [])],
+            "allOf": [*base.get("allOf", []), *own.get("allOf", [])],
             "$defs": {**base.get("$defs", {}), **own.get("$defs", {})}}
 
 

@@ -7,11 +7,53 @@ description: >
   patches per network call, the grid cell and the voting threshold (the pass runs until every
   point's possibility passes it: each patch adds at most 1). pcss.points.jobs.check_point_sidecar
   checks what must agree (in_channels = 3 + the columns, n_classes = the class names, one
-  sampling ratio per layer, a patch big enough for its last layer's k, the neighbourhood).
-required: [subset, subset_label, columns, neighbourhood, sampling, feature_scaling, offset, class_weights,
-           train_points, train_points_subsampled]
+  sampling ratio per layer, a patch big enough for its last layer's k, the neighbourhood, one
+  label id per class of an imported model).
+required: [subset, subset_label, columns, neighbourhood, sampling, feature_scaling, offset]
+allOf:
+  - if: {not: {required: [imported]}}
+    then: {required: [class_weights, train_points, train_points_subsampled]}
 properties:
   kind: {const: point network}
+  imported:
+    description: >
+      A network pcss did not train: `pcss import-model open3d-ml` wrote it from an Open3D-ML
+      checkpoint and config (pcss.points.open3d_ml). What its class indices mean in the source
+      dataset (label_ids: the dataset's label of each class index; the ignored labels, which
+      the network never predicts), the frame and inputs its dataset class fed (also in offset,
+      sampling, columns and feature_scaling, which prediction reads), and where it came from.
+    type: object
+    additionalProperties: false
+    required: [source, config, dataset_class, checkpoint, checkpoint_sha256, label_ids, ignored_labels, frame,
+               inputs]
+    properties:
+      source: {const: Open3D-ML}
+      version: {type: [string, "null"], maxLength: 200}
+      config: {$ref: "#/$defs/text"}
+      config_sha256: {$ref: "#/$defs/sha256"}
+      dataset_class: {$ref: "#/$defs/name"}
+      checkpoint: {$ref: "#/$defs/text"}
+      checkpoint_sha256: {$ref: "#/$defs/sha256"}
+      epoch: {type: [integer, "null"], minimum: 0}
+      label_ids: {$ref: "#/$defs/counts"}
+      ignored_labels:
+        type: array
+        maxItems: 1024
+        items:
+          type: object
+          additionalProperties: false
+          required: [id, name]
+          properties:
+            id: {type: integer}
+            name: {type: [string, "null"], maxLength: 200}
+      frame: {$ref: "#/$defs/text"}
+      inputs: {$ref: "#/$defs/text"}
+      training_augment:
+        description: The config's augmentations Open3D-ML applies in training only (not at test).
+        type: array
+        items: {$ref: "#/$defs/name"}
+        maxItems: 64
+      notes: {type: array, items: {$ref: "#/$defs/text"}, maxItems: 64}
   architecture:
     description: pcss.points.randlanet.RandLANet's arguments (network_options of the points config).
     type: object
@@ -93,3 +135,5 @@ properties:
       point_counts: {$ref: "#/$defs/counts"}
   train_points: {$ref: "#/$defs/count"}
   train_points_subsampled: {$ref: "#/$defs/count"}
+$defs:
+  sha256: {type: string, pattern: "^[0-9a-f]{64}$"}

@@ -7,13 +7,17 @@ description: >
   loading and prediction take, so every key is known, typed and bounded before anything is built
   from it. A kind's own schema (point_model, range_model) adds its keys and says what its
   architecture holds; pcss.train.sidecars.sidecar_schema merges the two (properties, required
-  keys, $defs), and no other key is allowed. Integers must be written as integers and numbers be
-  finite (pcss.schema.validate_against, strict).
+  keys, the conditions of allOf, $defs), and no other key is allowed. Integers must be written
+  as integers and numbers be finite (pcss.schema.validate_against, strict). A model pcss did not train but imported (a
+  kind's `imported` key: point_model.schema.yaml) has no training record: pcss knows its
+  weights, not how they were trained.
 type: object
 additionalProperties: false
 required: [format, format_version, pcss_version, torch_version, weights_sha256, kind, dataset, architecture,
-           class_names, ignore_index, training, parameters, best_epoch, best_val_miou, epochs_trained,
-           train_seconds, validation]
+           class_names, ignore_index, parameters]
+allOf:
+  - if: {not: {required: [imported]}}
+    then: {required: [training, best_epoch, best_val_miou, epochs_trained, train_seconds, validation]}
 properties:
   format: {const: pcss-torch-model}
   format_version: {type: integer, minimum: 1}
