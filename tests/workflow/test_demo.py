@@ -215,18 +215,15 @@ def test_demo_trains_superpoint_graph_per_subset_on_one_partition(demo_run):
     graph = np.load(results / "superpoints" / "synthetic_mls" / "test" / "graph.npz", allow_pickle=False)
     assert len(graph["size"]) > 10 and graph["size"].sum() == len(graph["superpoint"])
     # OA minus the majority share (0.39; the majority-class model scores 0), benchmarks/
-    # threshold_spread.py demo_spg (training seeds 1000, 1001 x 1 / 2 threads, 100 epochs): D1
-    # 0.562 +- 0.007 (floor 0.1 at 62 sd), D9 0.557 +- 0.012 (38 sd). D3 (xyz + geometric
-    # features, where road and sidewalk are the same plane) is bimodal: 0.554, 0.568, 0.449, and
-    # 0.165 once, when the best validation epoch labels the road as sidewalk (also at 60 epochs:
-    # the same 0.165). No floor sits 4 sd from that, so D3 is held to what does not depend on the
-    # trajectory: it beats the majority-class model on the same points (lowest run +0.165).
+    # threshold_spread.py demo_spg (training seeds 1000, 1001 x 1 / 2 threads, 100 epochs, the
+    # partition with retries in pieces): D1 0.407 +- 0.028 (floor 0.1 at 10.8 sd), D3 0.544 +-
+    # 0.008 (57 sd), D9 0.509 +- 0.040 (10.2 sd). Under the earlier partition D3 was bimodal
+    # (lowest run +0.165), still above this floor.
     for subset in ("D1", "D3", "D9"):
         doc = json.loads((results / "points" / "metrics" / "synthetic_mls" / "test" / subset / "spg.json").read_text())
         support = [doc["per_class"][c]["support"] for c in doc["class_names"]]
         majority = max(support) / sum(support)
-        floor = majority if subset == "D3" else majority + 0.1
-        assert doc["overall_accuracy"] > floor, (subset, doc["overall_accuracy"], majority)
+        assert doc["overall_accuracy"] > majority + 0.1, (subset, doc["overall_accuracy"], majority)
         assert doc["run"]["method"] == "spg" and doc["points"] == sum(support)
         assert doc["test_pass"]["superpoints"] == len(graph["size"])
         assert doc["overall_accuracy"] <= doc["test_pass"]["oracle_oa"] + 1e-9     # no better than its partition
