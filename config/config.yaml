@@ -143,7 +143,9 @@ range:
 # reg_strength 0.1 (the outdoor 0.8), chosen on the training split alone (at 0.8 the clean
 # synthetic street is cut into 49 superpoints, oracle OA 0.931, too few for a validation region
 # to hold whole ones; at 0.1 into 280, 0.963; at 0.03 into 1,009, 0.966, for 3.5x the
-# superpoints to embed), 100 epochs of one step of two graphs (500), 3 test draws averaged (10).
+# superpoints to embed; counted before the cut pursuit's retries in pieces, after which the
+# test split holds 113 superpoints at 0.1, oracle OA 0.967), 100 epochs of one step of two
+# graphs (500), 3 test draws averaged (10).
 # Tables 4.1 / 4.2 (this dataset in Toronto-3D's layout) and Figures 4.5 / 4.6 go to
 # results/report/chapter4/synthetic_mls/.
 points:

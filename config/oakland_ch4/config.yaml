@@ -30,7 +30,7 @@ points:
     # Superpoint Graph: reg_strength 0.03 (the reference's S3DIS value), chosen on the training
     # split's partition alone: at the outdoor 0.8 its 39,784 points make 78 superpoints (oracle
     # OA 0.972), too few to train on once the validation region is cut off; 0.1 makes 312
-    # (0.978), 0.03 1,088 (0.992). 100 epochs of one step of two graphs (the thesis: 500).
+    # (0.978), 0.03 1,088 (0.992), counted before the cut pursuit's retries in pieces. 100 epochs of one step of two graphs (the thesis: 500).
     spg: {partition: {reg_strength: 0.03}, training: {epochs: 100}}
   sampling: {num_points: 16384, grid: 0.05}
   training: {epochs: 30, steps_per_epoch: 10, optimizer: adam, lr: 0.005, lr_decay: 0.95}

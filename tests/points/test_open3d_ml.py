@@ -11,8 +11,8 @@ feeds the network (pcss from the file, its offset and 16-bit colours; Open3D-ML 
 Toronto3D class does: the coordinates minus UTM_OFFSET, 8-bit RGB), with the same voting
 threshold (0.5). The share of points given the same label is printed.
 
-Skips only where no open3d distribution is installed; where environment.lock installed one, an
-Open3D-ML that does not import fails (as tests/points/test_randlanet.py's parity test).
+Never skipped: environment.lock installs open3d-cpu (Open3D-ML included), so an Open3D-ML that
+is missing or does not import (an ABI mismatch with the pinned torch) fails.
 """
 
 from __future__ import annotations
@@ -40,20 +40,9 @@ TARGETS = np.array([0, 3, 5])                      # ground, facade, pole -> Gro
 AGREEMENT = 0.99
 
 
-def _distribution(name: str):
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version(name)
-    except PackageNotFoundError:
-        return None
-
-
 @pytest.fixture(scope="module")
 def o3d():
     """Open3D-ML's torch models, pipelines and Config."""
-    if not any(_distribution(d) for d in ("open3d-cpu", "open3d")):
-        pytest.skip("open3d-cpu[ml] is not installed (environment.lock installs it)")
     import logging
 
     import open3d.ml.torch as ml3d

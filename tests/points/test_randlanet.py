@@ -148,20 +148,9 @@ def test_a_few_steps_fit_a_labelling_of_the_points():
     assert losses[-1] < 0.5 * losses[0], losses
 
 
-def _distribution(name: str):
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version(name)
-    except PackageNotFoundError:
-        return None
-
-
 def test_open3d_ml_weights_give_the_same_outputs():
-    """Parity with the reference. Skips only where no open3d distribution is installed; where
-    environment.lock installed one, a failing import (an ABI mismatch with the pinned torch) fails."""
-    if not any(_distribution(d) for d in ("open3d-cpu", "open3d")):
-        pytest.skip("open3d-cpu[ml] is not installed (environment.lock installs it)")
+    """Parity with the reference, never skipped: environment.lock installs open3d-cpu, so a
+    missing or failing import (an ABI mismatch with the pinned torch) fails."""
     from open3d.ml.torch import models
     torch.manual_seed(0)
     theirs = models.RandLANet(num_neighbors=16, num_layers=5, num_points=65536, num_classes=8,

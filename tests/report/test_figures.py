@@ -85,11 +85,11 @@ def test_topdown_figure(metrics, tmp_path):
 
 
 def test_class_colours_are_distinct():
-    colours = F.class_colours(["building", "vegetation", "ground", "car", "pole", "vegetation2"])
+    colours = clouds.class_colours(["building", "vegetation", "ground", "car", "pole", "vegetation2"])
     assert colours[:3] == ["#d62728", "#2ca02c", "#8c6d31"] and len(set(colours)) == 6
-    assert len(set(F.class_colours(["natural", "vegetation"]))) == 2   # one meaning, one list: apart
-    own = F.class_colours(["kerb_stone", "hedge"])                      # names outside the table
-    assert own == F.class_colours(["hedge", "kerb_stone"])[::-1]       # by name, not by place
+    assert len(set(clouds.class_colours(["natural", "vegetation"]))) == 2   # one meaning, one list: apart
+    own = clouds.class_colours(["kerb_stone", "hedge"])                      # names outside the table
+    assert own == clouds.class_colours(["hedge", "kerb_stone"])[::-1]       # by name, not by place
     assert not set(own) & set(clouds.CLASS_COLOURS.values())
 
 
@@ -224,7 +224,7 @@ def test_every_dataset_entry_gets_its_classes_own_colours():
 
     for entry in available():
         for cmap in load_dataset(entry).class_maps.values():
-            colours = F.class_colours(cmap.names)
+            colours = clouds.class_colours(cmap.names)
             assert len(set(colours)) == len(colours), (entry, cmap.name)
             assert colours == [clouds.class_colour(n) for n in cmap.names], (entry, cmap.name)
 

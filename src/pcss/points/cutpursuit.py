@@ -175,7 +175,7 @@ def _split(y, u, v, w, comp, lam, config, iteration, tries):
     n, n_comp = len(y), int(comp.max()) + 1
     sizes = np.bincount(comp, minlength=n_comp)
     open_ = _open(tries, sizes, config.min_piece)
-    piece = -(-sizes // 2 ** np.minimum(tries, 62))
+    piece = -(-sizes // 2 ** np.minimum(tries, _MAX_TRIES))
     cut_up = open_ & (sizes > piece)
     if cut_up.any():
         first, head, _, _ = maxflow.csr_within(n, u, v, w, comp, cut_up, 1.0)
@@ -209,9 +209,12 @@ def _split(y, u, v, w, comp, lam, config, iteration, tries):
     return pieces, (record, tries_out), attempted
 
 
+_MAX_TRIES = 62     # 2^tries stays an int64; no component holds min_piece x 2^62 nodes
+
+
 def _open(tries, sizes, min_piece):
     """Components to cut: at their first try, or while their 2^tries pieces hold ``min_piece``."""
-    return (tries == 0) | ((tries < 62) & (sizes >= min_piece * 2.0 ** np.minimum(tries, 62)))
+    return (tries == 0) | ((tries < _MAX_TRIES) & (sizes >= min_piece * 2.0 ** np.minimum(tries, _MAX_TRIES)))
 
 
 @nb.njit(**_JIT)

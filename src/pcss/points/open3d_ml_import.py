@@ -35,7 +35,7 @@ from pcss.points.jobs import SIDECAR_SCHEMA, build_point_network, check_point_si
 from pcss.points.open3d_ml import describe, read_config
 from pcss.points.randlanet import from_open3d_ml
 from pcss.schema import validate_against
-from pcss.train.model_files import FORMAT, FORMAT_VERSION, SUFFIX, save_weights, sidecar_path
+from pcss.train.model_files import SUFFIX, save_weights, sidecar_document, sidecar_path
 from pcss.train.publish import count_parameters
 from pcss.train.sidecars import sidecar_schema
 
@@ -130,10 +130,7 @@ def fit_weights(state: dict[str, torch.Tensor], architecture: dict[str, Any], ch
 def check_imported_sidecar(sidecar: dict[str, Any], where: str) -> None:
     """ConfigError naming the config (and its key) unless ``sidecar`` is one ``pcss predict``
     loads: the point_model schema (with the format keys save_weights adds) and its checks."""
-    import pcss
-
-    document = {**sidecar, "format": FORMAT, "format_version": FORMAT_VERSION, "pcss_version": pcss.__version__,
-                "torch_version": torch.__version__, "weights_sha256": "0" * 64}
+    document = sidecar_document(sidecar, "0" * 64)
     try:
         validate_against(sidecar_schema(SIDECAR_SCHEMA), document, f"{where}, as a pcss model,", strict=True)
         check_point_sidecar(document)

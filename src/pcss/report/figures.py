@@ -19,7 +19,6 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from pcss.report.clouds import class_colours  # noqa: F401  (the report's one palette, by class name)
 from pcss.report.clouds import canvas_figure, cloud_figure, lettered
 from pcss.report.ranking_figures import save_figure
 from pcss.report.tables import method_key, support_key

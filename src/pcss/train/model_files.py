@@ -66,8 +66,6 @@ def save_weights(path: str | Path, state_dict: Mapping[str, torch.Tensor], sidec
     """Write ``state_dict`` to ``path`` (``*.safetensors``) and ``sidecar`` (plus the format keys) beside it."""
     from safetensors.torch import save_file
 
-    import pcss
-
     path = Path(path)
     if path.suffix != SUFFIX:
         raise ValueError(f"{path}: a pcss torch model file ends in {SUFFIX}")
@@ -83,11 +81,17 @@ def save_weights(path: str | Path, state_dict: Mapping[str, torch.Tensor], sidec
     with atomic_path(path) as tmp:
         save_file(tensors, str(tmp))
         digest = _sha256(tmp)
-    document = {**json_safe(dict(sidecar)), "format": FORMAT, "format_version": FORMAT_VERSION,
-                "pcss_version": pcss.__version__, "torch_version": torch.__version__,
-                "weights_sha256": digest}
-    write_json(sidecar_path(path), document)
+    write_json(sidecar_path(path), sidecar_document(sidecar, digest))
     return path
+
+
+def sidecar_document(sidecar: Mapping[str, Any], weights_sha256: str) -> dict[str, Any]:
+    """The sidecar as ``save_weights`` writes it: ``sidecar`` plus the format keys (``RESERVED``)."""
+    import pcss
+
+    return {**json_safe(dict(sidecar)), "format": FORMAT, "format_version": FORMAT_VERSION,
+            "pcss_version": pcss.__version__, "torch_version": torch.__version__,
+            "weights_sha256": weights_sha256}
 
 
 def load_weights(path: str | Path, device: str | torch.device = "cpu") -> tuple[dict[str, torch.Tensor], dict]:
